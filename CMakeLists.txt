@@ -1,0 +1,78 @@
+cmake_minimum_required(VERSION 3.18)
+
+# polydem: DEM for highly polydisperse granular media on Kokkos (OpenMP or CUDA from one source).
+set(POLYDEM_BACKEND "openmp" CACHE STRING "Kokkos backend when polydem builds its own Kokkos: openmp | cuda")
+set_property(CACHE POLYDEM_BACKEND PROPERTY STRINGS openmp cuda)
+set(POLYDEM_KOKKOS_PREFIX "${CMAKE_BINARY_DIR}/_kokkos/install" CACHE PATH
+    "Where polydem installs the Kokkos it builds when find_package(Kokkos) finds none")
+
+# A CUDA build of Kokkos 3.x compiles everything through nvcc_wrapper, so the compiler must be
+# known before project(): build Kokkos first and take its wrapper, unless the user brings a Kokkos.
+if(POLYDEM_BACKEND STREQUAL "cuda" AND NOT Kokkos_ROOT AND NOT DEFINED ENV{Kokkos_ROOT}
+   AND NOT CMAKE_CXX_COMPILER)
+  execute_process(COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/bootstrap_kokkos.sh cuda
+                          ${POLYDEM_KOKKOS_PREFIX} RESULT_VARIABLE _kk_rc)
+  if(NOT _kk_rc EQUAL 0)
+    message(FATAL_ERROR "building Kokkos (cuda) from the trilinos source package failed")
+  endif()
+  set(CMAKE_CXX_COMPILER "${POLYDEM_KOKKOS_PREFIX}/bin/nvcc_wrapper" CACHE FILEPATH "" FORCE)
+  set(Kokkos_ROOT "${POLYDEM_KOKKOS_PREFIX}")
+endif()
+
+project(polydem VERSION 0.1.0 LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+include(PolydemKokkos)   # find_package(Kokkos 3.4) or build 3.4.01 from Debian's trilinos source
+
+find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tomlplusplus 3 CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+# ---------------------------------------------------------------------------------------------
+# libpolydem: everything but main(); the executable, the tests and the benchmarks link it.
+add_library(polydem_lib
+  src/core/box.cpp
+  src/core/particles.cpp
+  src/core/integrator.cpp
+  src/app/input_reader.cpp
+  src/app/config.cpp
+  src/app/lammps_data.cpp
+  src/app/sample.cpp
+  src/app/simulation.cpp
+  src/app/thermo.cpp
+  src/app/cli.cpp
+  src/app/driver.cpp
+  src/app/atomic_file.cpp
+)
+set_target_properties(polydem_lib PROPERTIES OUTPUT_NAME polydem)
+target_include_directories(polydem_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(polydem_lib PUBLIC Kokkos::kokkos MPI::MPI_CXX Eigen3::Eigen
+                                         tomlplusplus::tomlplusplus CLI11::CLI11)
+# A generated header, not a -D string: nvcc_wrapper mangles quoted definitions.
+configure_file(src/app/version.hpp.in ${CMAKE_BINARY_DIR}/generated/app/version.hpp @ONLY)
+target_include_directories(polydem_lib PUBLIC ${CMAKE_BINARY_DIR}/generated)
+target_compile_definitions(polydem_lib PUBLIC TOML_EXCEPTIONS=1)
+if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
+  # Pure host code (toml++ and CLI11 do not parse under nvcc): nvcc_wrapper hands these files
+  # straight to the host compiler.
+  set_source_files_properties(src/app/input_reader.cpp src/app/cli.cpp PROPERTIES COMPILE_OPTIONS --host-only)
+else()
+  target_compile_options(polydem_lib PRIVATE -Wall -Wextra)
+endif()
+
+add_executable(polydem src/app/main.cpp)
+target_link_libraries(polydem PRIVATE polydem_lib)
+set_target_properties(polydem PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+option(POLYDEM_TESTS "Build the test suite" ON)
+if(POLYDEM_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

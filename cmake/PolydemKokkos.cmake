@@ -1,0 +1,17 @@
+# Kokkos: a user's own install first (Kokkos_ROOT, 3.4 or 4.x); otherwise build Kokkos 3.4.01
+# from Debian's trilinos 13.2.0 source package into the build tree and use that.
+find_package(Kokkos 3.4 CONFIG QUIET)
+if(NOT Kokkos_FOUND)
+  if(POLYDEM_BACKEND STREQUAL "cuda")
+    message(FATAL_ERROR "POLYDEM_BACKEND=cuda but no Kokkos found at ${POLYDEM_KOKKOS_PREFIX}")
+  endif()
+  message(STATUS "polydem: no Kokkos install found; building Kokkos 3.4.01 (${POLYDEM_BACKEND}) "
+                 "from the trilinos source package into ${POLYDEM_KOKKOS_PREFIX}")
+  execute_process(COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/bootstrap_kokkos.sh
+                          ${POLYDEM_BACKEND} ${POLYDEM_KOKKOS_PREFIX} RESULT_VARIABLE _kk_rc)
+  if(NOT _kk_rc EQUAL 0)
+    message(FATAL_ERROR "building Kokkos from the trilinos source package failed")
+  endif()
+  find_package(Kokkos 3.4 CONFIG REQUIRED PATHS ${POLYDEM_KOKKOS_PREFIX} NO_DEFAULT_PATH)
+endif()
+message(STATUS "polydem: Kokkos ${Kokkos_VERSION} from ${Kokkos_DIR}")

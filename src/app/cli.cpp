@@ -1,0 +1,29 @@
+#include "app/cli.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include "app/version.hpp"
+#include <iostream>
+
+namespace polydem::app {
+
+std::optional<CliOptions> parse_command_line(int argc, char** argv, int& exit_code) {
+  CliOptions options;
+  CLI::App cli{"polydem: discrete element method for highly polydisperse granular media"};
+  cli.set_version_flag("--version", std::string("polydem ") + POLYDEM_VERSION);
+  cli.add_option("input", options.input, "TOML input deck")->required()->check(CLI::ExistingFile);
+  cli.add_option("--set", options.overrides,
+                 "override an input key, e.g. --set sample.particles=500 --set stage.2.steps=100")
+      ->take_all()->allow_extra_args(false);
+  cli.add_option("--threads", options.threads, "host threads (OpenMP backend)")->check(CLI::Range(1, 4096));
+  cli.add_flag("--check", options.check_only, "validate the input deck and exit");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    exit_code = cli.exit(e);
+    return std::nullopt;
+  }
+  return options;
+}
+
+}  // namespace polydem::app

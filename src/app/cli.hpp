@@ -1,0 +1,20 @@
+#pragma once
+//! Command line: polydem INPUT.toml [--set key=value ...] [--threads N] [--check] [--help] [--version]
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace polydem::app {
+
+struct CliOptions {
+  std::string input;
+  std::vector<std::string> overrides;  //!< --set key=value, applied in order
+  int threads = 0;                     //!< 0: Kokkos default (OMP_NUM_THREADS or all cores)
+  bool check_only = false;             //!< validate the input and stop
+};
+
+//! Parses argv. Returns nullopt when the program should exit with `exit_code` (help, version,
+//! usage error: the message has been printed).
+std::optional<CliOptions> parse_command_line(int argc, char** argv, int& exit_code);
+
+}  // namespace polydem::app

@@ -1,0 +1,63 @@
+#pragma once
+//! The validated contents of an input deck. read_config() is the only place that knows the input
+//! layout: each key it asks for is, by construction, the schema (see input_reader.hpp).
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace polydem::app {
+
+class InputDocument;
+
+struct MaterialConfig {
+  double shear_modulus = 29e9;  //!< G (Pa)
+  double poisson_ratio = 0.2;   //!< ν
+  double density = 2650.0;      //!< ρ (kg/m^3)
+  double friction = 0.3;        //!< Coulomb μ (stages may override)
+  double restitution = 0.5;     //!< normal coefficient of restitution e
+};
+
+struct SampleConfig {
+  std::string file;              //!< LAMMPS data file to read; empty = generate a random cloud
+  std::string psd = "log-linear";  //!< mono | log-linear | linear
+  double size_ratio = 1.0;       //!< χ = d_max / d_min
+  double d_max = 1e-3;           //!< largest diameter (m)
+  std::int64_t particles = 1000;
+  std::uint64_t seed = 1;
+  double solid_fraction = 0.1;   //!< of the generated non-touching cloud
+};
+
+struct NeighborConfig {
+  std::string method = "multi";  //!< multi | bin | brute
+  int levels = 0;                //!< 0 = automatic
+  double skin = 0.1;             //!< Verlet skin as a fraction of d_min
+};
+
+struct StageConfig {
+  std::string type = "run";
+  std::int64_t steps = 0;
+  std::optional<double> friction;  //!< μ from this stage on
+};
+
+struct OutputConfig {
+  std::string directory = "out";
+  std::int64_t thermo_interval = 100;
+};
+
+struct RunConfig {
+  std::string input_file;
+  std::optional<double> timestep;  //!< nullopt: automatic (see physics/timestep.hpp)
+  std::array<double, 3> gravity{{0.0, 0.0, 0.0}};
+  MaterialConfig material;
+  SampleConfig sample;
+  NeighborConfig neighbor;
+  std::vector<StageConfig> stages;
+  OutputConfig output;
+};
+
+//! Validates the whole document (throws InputError naming file, line, key and allowed range).
+RunConfig read_config(InputDocument& document);
+
+}  // namespace polydem::app

@@ -1,0 +1,43 @@
+#include "app/simulation.hpp"
+
+namespace polydem::app {
+
+Simulation::Simulation(SimulationState state, IntegratorSettings integrator)
+    : state_(std::move(state)), integrator_(integrator) {}
+
+void Simulation::add_module(std::unique_ptr<StepModule> module) { modules_.push_back(std::move(module)); }
+
+void Simulation::compute_forces() {
+  state_.particles.zero_forces();
+  for (auto& m : modules_) m->compute_forces(state_);
+}
+
+void Simulation::setup() {
+  for (auto& m : modules_) m->setup(state_);
+  for (auto& m : modules_) m->pre_force(state_);
+  compute_forces();
+}
+
+std::int64_t Simulation::run(std::int64_t steps) {
+  Particles& particles = state_.particles;
+  const double dt = state_.timestep;
+  std::int64_t taken = 0;
+  for (; taken < steps; ++taken) {
+    for (auto& m : modules_)
+      if (m->stop_requested(state_)) return taken;
+
+    integrator_.initial_integrate(particles, dt);          // half kick, drift
+    const PeriodicBox next = deformed(state_.box, dt);      // box strain at the current rates
+    remap_positions_affine(state_.box, next, particles.position, particles.size());
+    state_.box = next;
+    for (auto& m : modules_) m->pre_force(state_);         // exchange, neighbor rebuild if needed
+    compute_forces();                                       // contact forces and torques
+    integrator_.final_integrate(particles, dt);            // second half kick
+    state_.step += 1;
+    state_.time += dt;
+    for (auto& m : modules_) m->end_of_step(state_);       // servos, diagnostics, output
+  }
+  return taken;
+}
+
+}  // namespace polydem::app

@@ -1,0 +1,57 @@
+#pragma once
+//! The time-step loop. It reads like the algorithm; everything else plugs in as a StepModule
+//! (neighbor search, contact forces, servos, outputs) without editing the loop.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/box.hpp"
+#include "core/integrator.hpp"
+#include "core/particles.hpp"
+
+namespace polydem::app {
+
+struct SimulationState {
+  Particles particles;
+  PeriodicBox box;
+  double timestep = 0.0;
+  std::int64_t step = 0;
+  double time = 0.0;
+};
+
+//! A piece of the step. Every hook is optional; they are called in the order modules were added.
+class StepModule {
+ public:
+  virtual ~StepModule() = default;
+  virtual std::string name() const = 0;
+  virtual void setup(SimulationState&) {}            //!< before the first step of a run (forces valid after)
+  virtual void pre_force(SimulationState&) {}        //!< after the drift: exchange, neighbor rebuild
+  virtual void compute_forces(SimulationState&) {}   //!< accumulate into force and torque
+  virtual void end_of_step(SimulationState&) {}      //!< after the final kick: servos, diagnostics, output
+  virtual bool stop_requested(const SimulationState&) const { return false; }
+};
+
+class Simulation {
+ public:
+  Simulation(SimulationState state, IntegratorSettings integrator);
+
+  SimulationState& state() { return state_; }
+  const SimulationState& state() const { return state_; }
+  void add_module(std::unique_ptr<StepModule> module);
+  void clear_modules() { modules_.clear(); }
+
+  //! Forces for the current positions (called once before a run so that the first kick is right).
+  void setup();
+  //! Advance `steps` steps (fewer if a module asks to stop); returns the steps taken.
+  std::int64_t run(std::int64_t steps);
+
+ private:
+  void compute_forces();
+
+  SimulationState state_;
+  VelocityVerlet integrator_;
+  std::vector<std::unique_ptr<StepModule>> modules_;
+};
+
+}  // namespace polydem::app

@@ -1,0 +1,83 @@
+#include "app/thermo.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+
+namespace polydem::app {
+
+ThermoValues compute_thermo(const Particles& p) {
+  auto v = p.velocity;
+  auto w = p.angular_velocity;
+  auto m = p.mass;
+  auto inertia = p.inertia;
+  double ke_t = 0.0, ke_r = 0.0, px = 0.0, py = 0.0, pz = 0.0;
+  Kokkos::parallel_reduce(
+      "polydem::thermo", Kokkos::RangePolicy<ExecSpace>(0, p.size()),
+      KOKKOS_LAMBDA(const int i, double& kt, double& kr, double& mx, double& my, double& mz) {
+        kt += 0.5 * m(i) * (v(i, 0) * v(i, 0) + v(i, 1) * v(i, 1) + v(i, 2) * v(i, 2));
+        kr += 0.5 * inertia(i) * (w(i, 0) * w(i, 0) + w(i, 1) * w(i, 1) + w(i, 2) * w(i, 2));
+        mx += m(i) * v(i, 0);
+        my += m(i) * v(i, 1);
+        mz += m(i) * v(i, 2);
+      },
+      ke_t, ke_r, px, py, pz);
+  ThermoValues out;
+  out.kinetic_translational = ke_t;
+  out.kinetic_rotational = ke_r;
+  out.momentum = Vec3{{px, py, pz}};
+  return out;
+}
+
+ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, std::int64_t stage_first_step,
+                           std::int64_t stage_steps, bool print)
+    : interval_(interval), first_step_(stage_first_step), stage_steps_(stage_steps), print_(print),
+      tty_(print && ::isatty(STDOUT_FILENO)) {
+  if (!csv_path.empty()) {
+    const bool fresh = !std::ifstream(csv_path).good();
+    csv_.open(csv_path, std::ios::app);
+    if (fresh) csv_ << "step,time,kinetic_translational,kinetic_rotational,volume\n";
+    csv_ << std::setprecision(12);
+  }
+}
+
+void ThermoOutput::setup(SimulationState& state) {
+  start_ = last_progress_ = std::chrono::steady_clock::now();
+  if (print_)
+    std::printf("%12s %14s %14s %14s %14s\n", "step", "time", "ke_trans", "ke_rot", "volume");
+  if (state.step == first_step_) write(state);
+}
+
+void ThermoOutput::write(const SimulationState& state) {
+  const ThermoValues t = compute_thermo(state.particles);
+  if (print_) {
+    if (tty_) std::printf("\r\033[K");
+    std::printf("%12lld %14.6e %14.6e %14.6e %14.6e\n", static_cast<long long>(state.step), state.time,
+                t.kinetic_translational, t.kinetic_rotational, state.box.volume());
+    std::fflush(stdout);
+  }
+  if (csv_.is_open()) {
+    csv_ << state.step << "," << state.time << "," << t.kinetic_translational << "," << t.kinetic_rotational
+         << "," << state.box.volume() << "\n";
+    csv_.flush();
+  }
+}
+
+void ThermoOutput::end_of_step(SimulationState& state) {
+  if ((state.step - first_step_) % interval_ == 0) write(state);
+  if (!tty_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_progress_ < std::chrono::seconds(1)) return;
+  last_progress_ = now;
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  const double done = static_cast<double>(state.step - first_step_);
+  const double eta = done > 0 ? elapsed * (static_cast<double>(stage_steps_) - done) / done : 0.0;
+  std::printf("\r\033[K  step %lld/%lld (%.0f%%)  elapsed %.0f s  ETA %.0f s",
+              static_cast<long long>(done), static_cast<long long>(stage_steps_),
+              100.0 * done / static_cast<double>(stage_steps_ > 0 ? stage_steps_ : 1), elapsed, eta);
+  std::fflush(stdout);
+}
+
+}  // namespace polydem::app

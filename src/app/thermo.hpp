@@ -1,0 +1,38 @@
+#pragma once
+//! Thermo output: a line to the terminal and a row of thermo.csv every N steps, plus a progress
+//! line with elapsed time and ETA when stdout is a terminal.
+#include <chrono>
+#include <fstream>
+#include <string>
+
+#include "app/simulation.hpp"
+
+namespace polydem::app {
+
+struct ThermoValues {
+  double kinetic_translational = 0.0;  //!< Σ ½ m v² (peculiar velocities, J)
+  double kinetic_rotational = 0.0;     //!< Σ ½ I ω²
+  Vec3 momentum{{0.0, 0.0, 0.0}};
+};
+
+ThermoValues compute_thermo(const Particles& particles);
+
+class ThermoOutput : public StepModule {
+ public:
+  //! csv_path empty: terminal only. stage_steps: for the ETA.
+  ThermoOutput(std::int64_t interval, const std::string& csv_path, std::int64_t stage_first_step,
+               std::int64_t stage_steps, bool print);
+  std::string name() const override { return "thermo"; }
+  void setup(SimulationState& state) override;
+  void end_of_step(SimulationState& state) override;
+
+ private:
+  void write(const SimulationState& state);
+  std::int64_t interval_, first_step_, stage_steps_;
+  bool print_;
+  std::ofstream csv_;
+  std::chrono::steady_clock::time_point start_, last_progress_;
+  bool tty_;
+};
+
+}  // namespace polydem::app

@@ -1,0 +1,27 @@
+#pragma once
+//! Velocity-Verlet for the translation and rotation of spheres (LAMMPS nve/sphere):
+//!   initial_integrate: v += dt/2 (F/m + g);  x += dt v;  ω += dt/2 T/I
+//!   (forces are recomputed)
+//!   final_integrate:   v += dt/2 (F/m + g);  ω += dt/2 T/I
+//! Frozen particles keep their prescribed v and ω and still move by v. Orientation is not
+//! tracked: spheres are isotropic.
+#include "core/particles.hpp"
+
+namespace polydem {
+
+struct IntegratorSettings {
+  Vec3 gravity{{0.0, 0.0, 0.0}};  //!< uniform acceleration (m/s^2)
+};
+
+class VelocityVerlet {
+ public:
+  explicit VelocityVerlet(IntegratorSettings settings = {}) : settings_(settings) {}
+  void initial_integrate(Particles& particles, double dt) const;
+  void final_integrate(Particles& particles, double dt) const;
+  const IntegratorSettings& settings() const { return settings_; }
+
+ private:
+  IntegratorSettings settings_;
+};
+
+}  // namespace polydem

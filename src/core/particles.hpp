@@ -1,0 +1,65 @@
+#pragma once
+//! Particle storage: one owner of every per-particle device array (structure of arrays), plus a
+//! plain host-side staging struct used only for input/output, never inside the step loop.
+#include <string>
+#include <vector>
+
+#include "core/types.hpp"
+
+namespace polydem {
+
+//! Bits of Particles::flags.
+namespace particle_flag {
+//! Velocity and angular velocity are prescribed (held at their current value; forces ignored).
+constexpr int frozen = 1;
+}  // namespace particle_flag
+
+//! Host-side copy of the particle state (input files, sample generation, output, tests).
+struct HostParticles {
+  std::vector<GlobalId> id;
+  std::vector<Vec3> position, velocity, angular_velocity, force, torque;
+  std::vector<double> radius, mass, inertia;
+  std::vector<int> level, flags;
+
+  std::size_t size() const { return id.size(); }
+  void resize(std::size_t n);
+  //! Append a sphere of given radius and density at rest; mass and moment of inertia follow.
+  void add_sphere(GlobalId gid, const Vec3& x, double radius, double density);
+};
+
+class Particles {
+ public:
+  Particles() = default;
+  explicit Particles(int count) { resize(count); }
+
+  int size() const { return count_; }
+  //! Reallocate to `count` particles, keeping the first min(old, new) entries.
+  void resize(int count);
+
+  void zero_forces();
+
+  void copy_from_host(const HostParticles& host);
+  HostParticles copy_to_host() const;
+
+  VectorView position, velocity, angular_velocity, force, torque;
+  ScalarView radius, mass, inertia;  //!< inertia: moment of inertia about the centre, 2/5 m r^2
+  IdView id;                         //!< global id, unique across ranks, stable for a run
+  IntView level;                     //!< size level of the hierarchical search
+  IntView flags;                     //!< particle_flag bits
+
+ private:
+  int count_ = 0;
+};
+
+//! Mass and moment of inertia of a solid sphere.
+inline double sphere_mass(double radius, double density) {
+  return density * 4.0 / 3.0 * 3.14159265358979323846 * radius * radius * radius;
+}
+inline double sphere_inertia(double radius, double mass) { return 0.4 * mass * radius * radius; }
+
+}  // namespace polydem
+
+namespace polydem {
+//! Reorders every per-particle array: afterwards entry i holds what entry order(i) held.
+void permute(Particles& particles, const Kokkos::View<int*, MemSpace>& order);
+}  // namespace polydem

@@ -1,0 +1,39 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One executable per area; tests/test_main.cpp initialises MPI and Kokkos once per process.
+set(POLYDEM_TEST_ENV "OMP_PROC_BIND=false;OMP_NUM_THREADS=2")
+
+function(polydem_test_exe name)
+  add_executable(${name} ${name}.cpp test_main.cpp)
+  target_link_libraries(${name} PRIVATE polydem_lib GTest::gtest GTest::gmock)
+  target_compile_definitions(${name} PRIVATE POLYDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endfunction()
+
+function(polydem_test name)
+  polydem_test_exe(${name})
+  # PRE_TEST: discover when ctest runs, so a CUDA build links without a GPU present.
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
+endfunction()
+
+# A test binary run as one CTest test under mpirun with NP ranks.
+function(polydem_mpi_test name np)
+  polydem_test_exe(${name})
+  add_test(NAME ${name}_np${np}
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe --allow-run-as-root
+                   ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}> ${MPIEXEC_POSTFLAGS})
+  set_tests_properties(${name}_np${np} PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1"
+                       PROCESSORS ${np})
+endfunction()
+
+polydem_test(test_input_reader)
+polydem_test(test_config)
+polydem_test(test_box)
+polydem_test(test_integrator)
+polydem_test(test_lammps_data)
+polydem_test(test_sample)
+polydem_mpi_test(test_mpi_sample 2)
+
+add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_input.sh
+                                    $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")

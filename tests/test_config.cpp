@@ -1,0 +1,95 @@
+// The input deck as the driver reads it: the bundled decks validate, and each class of bad
+// input in a real deck is rejected with a message naming the file, line, key and allowed range.
+#include <gtest/gtest.h>
+#include <gmock/gmock.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "app/config.hpp"
+#include "app/input_reader.hpp"
+
+using namespace polydem::app;
+using ::testing::HasSubstr;
+
+namespace {
+std::string demo_text() {
+  std::ifstream f(std::string(POLYDEM_SOURCE_DIR) + "/inputs/demo.toml");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::string error_for(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    auto doc = InputDocument::parse_string(text, "deck.toml");
+    for (const auto& o : overrides) doc.apply_override(o);
+    read_config(doc);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Config, DemoDeckReads) {
+  auto doc = InputDocument::parse_string(demo_text(), "demo.toml");
+  const RunConfig c = read_config(doc);
+  EXPECT_DOUBLE_EQ(c.material.shear_modulus, 29e9);
+  EXPECT_EQ(c.sample.psd, "log-linear");
+  EXPECT_EQ(c.sample.particles, 2000);
+  EXPECT_FALSE(c.timestep.has_value());
+  ASSERT_EQ(c.stages.size(), 1u);
+  EXPECT_EQ(c.stages[0].type, "run");
+}
+
+TEST(Config, OverridesApply) {
+  auto doc = InputDocument::parse_string(demo_text(), "demo.toml");
+  doc.apply_override("sample.particles=123");
+  doc.apply_override("stage.1.steps=7");
+  doc.apply_override("run.timestep=1e-9");
+  const RunConfig c = read_config(doc);
+  EXPECT_EQ(c.sample.particles, 123);
+  EXPECT_EQ(c.stages[0].steps, 7);
+  EXPECT_DOUBLE_EQ(*c.timestep, 1e-9);
+}
+
+TEST(Config, EveryClassOfBadInputIsNamed) {
+  const std::string deck = demo_text();
+  // unknown key, with suggestion and line
+  std::string text = deck;
+  text.replace(text.find("poisson_ratio"), 13, "poison_ratio");
+  std::string e = error_for(text);
+  EXPECT_THAT(e, HasSubstr("deck.toml:"));
+  EXPECT_THAT(e, HasSubstr("poison_ratio"));
+  EXPECT_THAT(e, HasSubstr("did you mean 'poisson_ratio'"));
+  // out of range, names range and units
+  e = error_for(deck, {"material.density=-5"});
+  EXPECT_THAT(e, HasSubstr("density"));
+  EXPECT_THAT(e, HasSubstr("0 < density"));
+  // wrong type
+  e = error_for(deck, {"sample.particles=\"many\""});
+  EXPECT_THAT(e, HasSubstr("particles"));
+  EXPECT_THAT(e, HasSubstr("integer"));
+  // bad choice
+  e = error_for(deck, {"neighbor.method=\"multy\""});
+  EXPECT_THAT(e, HasSubstr("multi"));
+  // missing required table and key
+  text = deck;
+  text.replace(text.find("shear_modulus = 29e9"), 20, "");
+  e = error_for(text);
+  EXPECT_THAT(e, HasSubstr("shear_modulus"));
+  EXPECT_THAT(e, HasSubstr("deck.toml"));
+  // unknown stage key inside [[stage]]
+  e = error_for(deck, {"stage.1.stepz=3"});
+  EXPECT_THAT(e, HasSubstr("did you mean 'steps'"));
+  // mono with size ratio
+  e = error_for(deck, {"sample.psd=\"mono\""});
+  EXPECT_THAT(e, HasSubstr("size_ratio"));
+  // timestep neither "auto" nor a positive number
+  e = error_for(deck, {"run.timestep=-1.0"});
+  EXPECT_THAT(e, HasSubstr("timestep"));
+  // an unknown top-level table
+  e = error_for(deck + "\n[outptu]\nthermo = 3\n");
+  EXPECT_THAT(e, HasSubstr("did you mean 'output'"));
+}

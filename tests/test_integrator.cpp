@@ -1,0 +1,111 @@
+// Velocity-Verlet against analytic solutions: free flight, constant force (exact for Verlet),
+// constant torque, frozen particles.
+#include <gtest/gtest.h>
+
+#include "app/simulation.hpp"
+
+using namespace polydem;
+using namespace polydem::app;
+
+namespace {
+
+//! Applies a fixed force and torque to every particle.
+class ConstantLoad : public StepModule {
+ public:
+  ConstantLoad(Vec3 f, Vec3 t) : f_(f), t_(t) {}
+  std::string name() const override { return "constant_load"; }
+  void compute_forces(SimulationState& s) override {
+    auto f = s.particles.force;
+    auto t = s.particles.torque;
+    const Vec3 fv = f_, tv = t_;
+    Kokkos::parallel_for(
+        "load", Kokkos::RangePolicy<ExecSpace>(0, s.particles.size()), KOKKOS_LAMBDA(const int i) {
+          for (int d = 0; d < 3; ++d) {
+            f(i, d) += fv[d];
+            t(i, d) += tv[d];
+          }
+        });
+  }
+
+ private:
+  Vec3 f_, t_;
+};
+
+SimulationState two_particles() {
+  HostParticles h;
+  h.add_sphere(1, Vec3{{0.0, 0.0, 0.0}}, 0.1, 1000.0);
+  h.add_sphere(2, Vec3{{5.0, 5.0, 5.0}}, 0.2, 1000.0);
+  h.velocity[0] = Vec3{{1.0, -2.0, 0.5}};
+  h.velocity[1] = Vec3{{-0.3, 0.0, 0.7}};
+  h.angular_velocity[1] = Vec3{{3.0, 0.0, -1.0}};
+  h.flags[1] = 0;
+  SimulationState s;
+  s.box.lo = Vec3{{-100.0, -100.0, -100.0}};
+  s.box.length = Vec3{{200.0, 200.0, 200.0}};
+  s.timestep = 1e-3;
+  s.particles.copy_from_host(h);
+  return s;
+}
+
+}  // namespace
+
+TEST(Integrator, FreeFlightIsStraightLine) {
+  Simulation sim(two_particles(), IntegratorSettings{});
+  const HostParticles start = sim.state().particles.copy_to_host();
+  sim.setup();
+  sim.run(1000);
+  const HostParticles end = sim.state().particles.copy_to_host();
+  const double t = 1000 * 1e-3;
+  for (std::size_t i = 0; i < 2; ++i)
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_NEAR(end.position[i][d], start.position[i][d] + start.velocity[i][d] * t, 1e-12);
+      EXPECT_DOUBLE_EQ(end.velocity[i][d], start.velocity[i][d]);
+      EXPECT_DOUBLE_EQ(end.angular_velocity[i][d], start.angular_velocity[i][d]);
+    }
+}
+
+TEST(Integrator, ConstantForceAndGravityAreExactParabolas) {
+  const Vec3 force{{0.5, 0.0, -1.0}}, torque{{0.0, 2e-3, 0.0}};
+  IntegratorSettings settings;
+  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
+  Simulation sim(two_particles(), settings);
+  sim.add_module(std::make_unique<ConstantLoad>(force, torque));
+  const HostParticles start = sim.state().particles.copy_to_host();
+  sim.setup();
+  const int steps = 2000;
+  sim.run(steps);
+  const HostParticles end = sim.state().particles.copy_to_host();
+  const double t = steps * 1e-3;
+  for (std::size_t i = 0; i < 2; ++i)
+    for (int d = 0; d < 3; ++d) {
+      const double a = force[d] / start.mass[i] + settings.gravity[d];
+      const double scale = 1.0 + std::fabs(0.5 * a * t * t);
+      EXPECT_NEAR(end.position[i][d], start.position[i][d] + start.velocity[i][d] * t + 0.5 * a * t * t,
+                  1e-12 * scale);
+      EXPECT_NEAR(end.velocity[i][d], start.velocity[i][d] + a * t, 1e-12 * scale);
+      const double alpha = torque[d] / start.inertia[i];  // I = 2/5 m r^2
+      EXPECT_NEAR(end.angular_velocity[i][d], start.angular_velocity[i][d] + alpha * t,
+                  1e-12 * (1.0 + std::fabs(alpha * t)));
+    }
+  EXPECT_DOUBLE_EQ(start.inertia[0], 0.4 * start.mass[0] * 0.01);
+}
+
+TEST(Integrator, FrozenParticleKeepsPrescribedVelocity) {
+  SimulationState s = two_particles();
+  HostParticles h = s.particles.copy_to_host();
+  h.flags[0] = particle_flag::frozen;
+  s.particles.copy_from_host(h);
+  IntegratorSettings settings;
+  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
+  Simulation sim(std::move(s), settings);
+  sim.add_module(std::make_unique<ConstantLoad>(Vec3{{1.0, 1.0, 1.0}}, Vec3{{1.0, 0.0, 0.0}}));
+  sim.setup();
+  sim.run(500);
+  const HostParticles end = sim.state().particles.copy_to_host();
+  for (int d = 0; d < 3; ++d) {
+    EXPECT_DOUBLE_EQ(end.velocity[0][d], h.velocity[0][d]);
+    EXPECT_NEAR(end.position[0][d], h.position[0][d] + 0.5 * h.velocity[0][d], 1e-12);
+    EXPECT_DOUBLE_EQ(end.angular_velocity[0][d], 0.0);
+  }
+  EXPECT_NE(end.velocity[1][2], h.velocity[1][2]);  // the free one did accelerate
+}

@@ -1,0 +1,70 @@
+// Sample generation: diameters follow the requested PSD (analytic volume CDF), the cloud is
+// non-touching through periodic images, and the same seed gives the same sample.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "app/sample.hpp"
+
+using namespace polydem;
+using namespace polydem::app;
+
+namespace {
+//! Fraction of solid volume in particles of diameter <= d, analytic for each PSD family.
+double volume_cdf(const std::string& psd, double d, double d_min, double d_max) {
+  if (psd == "log-linear") return std::log(d / d_min) / std::log(d_max / d_min);
+  return (d - d_min) / (d_max - d_min);  // "linear": uniform volume density in d
+}
+}  // namespace
+
+class PsdFamilies : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(PsdFamilies, RealisedVolumeCdfMatchesRequested) {
+  const std::string psd = GetParam();
+  const double chi = 10.0, d_max = 1.0;
+  const auto d = sample_diameters(psd, chi, d_max, 20000, 3);
+  double total = 0.0;
+  for (double x : d) total += x * x * x;
+  std::vector<double> sorted = d;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_GE(sorted.front(), d_max / chi * (1 - 1e-12));
+  EXPECT_LE(sorted.back(), d_max * (1 + 1e-12));
+  // Kolmogorov-type distance between realised and analytic volume CDFs.
+  double acc = 0.0, worst = 0.0;
+  for (double x : sorted) {
+    acc += x * x * x / total;
+    worst = std::max(worst, std::fabs(acc - volume_cdf(psd, x, d_max / chi, d_max)));
+  }
+  EXPECT_LT(worst, 5e-3) << psd;
+}
+INSTANTIATE_TEST_SUITE_P(Sample, PsdFamilies, ::testing::Values("log-linear", "linear"));
+
+TEST(Sample, CloudIsNonTouchingAndReproducible) {
+  SampleConfig s;
+  s.psd = "log-linear";
+  s.size_ratio = 5.0;
+  s.d_max = 1e-3;
+  s.particles = 1500;
+  s.seed = 42;
+  s.solid_fraction = 0.15;
+  const GeneratedSample a = generate_random_cloud(s, 2650.0);
+  const GeneratedSample b = generate_random_cloud(s, 2650.0);
+  ASSERT_EQ(a.particles.size(), 1500u);
+  double solid = 0.0;
+  for (std::size_t i = 0; i < a.particles.size(); ++i) {
+    const double r = a.particles.radius[i];
+    solid += 4.0 / 3.0 * M_PI * r * r * r;
+    EXPECT_EQ(a.particles.position[i][0], b.particles.position[i][0]);
+    EXPECT_EQ(a.particles.radius[i], b.particles.radius[i]);
+    for (std::size_t j = i + 1; j < a.particles.size(); ++j) {  // brute force over all pairs
+      const Vec3 dx = a.box.minimum_image(a.particles.position[i] - a.particles.position[j]);
+      const double contact = r + a.particles.radius[j];
+      ASSERT_GE(norm2(dx), contact * contact) << i << " " << j;
+    }
+  }
+  EXPECT_NEAR(solid / a.box.volume(), 0.15, 1e-9);
+  s.seed = 43;
+  const GeneratedSample c = generate_random_cloud(s, 2650.0);
+  EXPECT_NE(a.particles.position[0][0], c.particles.position[0][0]);
+}
