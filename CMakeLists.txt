@@ -41,6 +41,8 @@ add_library(polydem_lib
   src/core/box.cpp
   src/core/particles.cpp
   src/core/integrator.cpp
+  src/physics/contact_forces.cpp
+  src/physics/restitution.cpp
   src/app/input_reader.cpp
   src/app/config.cpp
   src/app/lammps_data.cpp
@@ -50,6 +52,15 @@ add_library(polydem_lib
   src/app/cli.cpp
   src/app/driver.cpp
   src/app/atomic_file.cpp
+  src/app/contact_module.cpp
+  src/app/dump_output.cpp
+  src/neighbor/size_levels.cpp
+  src/neighbor/cell_grid.cpp
+  src/neighbor/stencil.cpp
+  src/neighbor/multi_level_search.cpp
+  src/neighbor/brute_force_search.cpp
+  src/neighbor/neighbor_search.cpp
+  src/neighbor/rebuild_criterion.cpp
 )
 set_target_properties(polydem_lib PROPERTIES OUTPUT_NAME polydem)
 target_include_directories(polydem_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -76,3 +87,5 @@ if(POLYDEM_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+add_subdirectory(perf)

@@ -2,7 +2,9 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # One executable per area; tests/test_main.cpp initialises MPI and Kokkos once per process.
-set(POLYDEM_TEST_ENV "OMP_PROC_BIND=false;OMP_NUM_THREADS=2")
+# One thread per test: ctest runs two tests at once on the 2-core CI machine, and oversubscribed
+# OpenMP barriers are slow. The determinism test below runs again with 2 threads.
+set(POLYDEM_TEST_ENV "OMP_PROC_BIND=false;OMP_NUM_THREADS=1")
 
 function(polydem_test_exe name)
   add_executable(${name} ${name}.cpp test_main.cpp)
@@ -32,7 +34,16 @@ polydem_test(test_box)
 polydem_test(test_integrator)
 polydem_test(test_lammps_data)
 polydem_test(test_sample)
+polydem_test(test_contact_physics)
+polydem_test(test_contact_history)
+polydem_test(test_neighbor)
+polydem_test(test_lammps_peer)
 polydem_mpi_test(test_mpi_sample 2)
+
+add_test(NAME determinism_two_threads
+         COMMAND test_contact_history --gtest_filter=ContactHistory.SameInputSameThreadsSameTrajectoryBitwise)
+set_tests_properties(determinism_two_threads PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2"
+                     PROCESSORS 2)
 
 add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_input.sh
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})

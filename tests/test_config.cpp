@@ -39,7 +39,7 @@ TEST(Config, DemoDeckReads) {
   EXPECT_EQ(c.sample.psd, "log-linear");
   EXPECT_EQ(c.sample.particles, 2000);
   EXPECT_FALSE(c.timestep.has_value());
-  ASSERT_EQ(c.stages.size(), 1u);
+  ASSERT_EQ(c.stages.size(), 2u);
   EXPECT_EQ(c.stages[0].type, "run");
 }
 

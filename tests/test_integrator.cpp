@@ -14,7 +14,7 @@ class ConstantLoad : public StepModule {
  public:
   ConstantLoad(Vec3 f, Vec3 t) : f_(f), t_(t) {}
   std::string name() const override { return "constant_load"; }
-  void compute_forces(SimulationState& s) override {
+  void compute_forces(SimulationState& s, ForcePass) override {
     auto f = s.particles.force;
     auto t = s.particles.torque;
     const Vec3 fv = f_, tv = t_;

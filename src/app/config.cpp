@@ -1,5 +1,8 @@
 #include "app/config.hpp"
 
+#include <algorithm>
+
+#include "app/dump_output.hpp"
 #include "app/input_reader.hpp"
 
 namespace polydem::app {
@@ -12,12 +15,18 @@ void read_material(TableReader t, MaterialConfig& m) {
   m.density = t.real("density", RealRange::open(0.0, 1e6), "kg/m^3");
   m.friction = t.real("friction", RealRange::closed(0.0, 10.0), m.friction);
   m.restitution = t.real("restitution", RealRange{0.0, 1.0, false, true}, m.restitution);
+  m.tangential_damping = t.real("tangential_damping", RealRange::closed(0.0, 100.0), m.tangential_damping);
   t.finish();
 }
 
 void read_sample(TableReader t, SampleConfig& s) {
   s.file = t.string("file", "");
-  if (s.file.empty()) {
+  if (!s.file.empty()) {
+    if (t.has("frozen_types"))
+      for (auto type : t.integer_list("frozen_types", IntRange{1, 1000000})) s.frozen_types.push_back(static_cast<int>(type));
+    else
+      t.declare("frozen_types");
+  } else {
     s.psd = t.choice("psd", {"mono", "log-linear", "linear"}, s.psd);
     s.size_ratio = t.real("size_ratio", RealRange{1.0, 1e4, true, true}, s.psd == "mono" ? 1.0 : 5.0);
     s.d_max = t.real("d_max", RealRange::open(0.0, 1e3), "m");
@@ -41,8 +50,8 @@ StageConfig read_stage(TableReader t) {
   StageConfig s;
   s.type = t.choice("type", {"run"});
   s.steps = t.integer("steps", IntRange{0, INT64_MAX / 2});
-  if (t.has("friction")) s.friction = t.real("friction", RealRange::closed(0.0, 10.0));
-  else t.real("friction", RealRange::closed(0.0, 10.0), 0.0);  // declare the key for suggestions
+  s.friction = t.optional_real("friction", RealRange::closed(0.0, 10.0));
+  s.strain_rate = t.vec3("strain_rate", RealRange::closed(-1e6, 1e6), s.strain_rate, "1/s");
   t.finish();
   return s;
 }
@@ -51,6 +60,9 @@ void read_output(TableReader t, OutputConfig& o) {
   o.directory = t.string("directory", o.directory);
   if (o.directory.empty()) throw InputError(t.where("directory") + ": [output] directory must not be empty");
   o.thermo_interval = t.integer("thermo", IntRange{1, INT64_MAX / 2}, o.thermo_interval);
+  o.dump_interval = t.integer("dump", IntRange{0, INT64_MAX / 2}, o.dump_interval);
+  if (t.has("dump_fields")) o.dump_fields = t.choice_list("dump_fields", dump_field_names());
+  else t.declare("dump_fields");
   t.finish();
 }
 
@@ -64,6 +76,8 @@ RunConfig read_config(InputDocument& document) {
   if (auto run = root.optional_table("run")) {
     config.timestep = run->real_or_auto("timestep", RealRange::open(0.0, 1.0), "s");
     config.gravity = run->vec3("gravity", RealRange::closed(-1e4, 1e4), config.gravity, "m/s^2");
+    config.max_overlap = run->real("max_overlap", RealRange{0.0, 1.0, false, true}, config.max_overlap);
+    config.check_interval = run->integer("check_interval", IntRange{1, INT64_MAX / 2}, config.check_interval);
     run->finish();
   }
   read_material(root.table("material"), config.material);

@@ -17,6 +17,7 @@ struct MaterialConfig {
   double density = 2650.0;      //!< ρ (kg/m^3)
   double friction = 0.3;        //!< Coulomb μ (stages may override)
   double restitution = 0.5;     //!< normal coefficient of restitution e
+  double tangential_damping = 0.0;  //!< x_γt: η_t = x_γt η_n (LAMMPS mindlin's x_gamma_t)
 };
 
 struct SampleConfig {
@@ -27,6 +28,7 @@ struct SampleConfig {
   std::int64_t particles = 1000;
   std::uint64_t seed = 1;
   double solid_fraction = 0.1;   //!< of the generated non-touching cloud
+  std::vector<int> frozen_types; //!< LAMMPS atom types (of `file`) whose velocities are held
 };
 
 struct NeighborConfig {
@@ -39,17 +41,23 @@ struct StageConfig {
   std::string type = "run";
   std::int64_t steps = 0;
   std::optional<double> friction;  //!< μ from this stage on
+  std::array<double, 3> strain_rate{{0.0, 0.0, 0.0}};  //!< constant box strain rate (1/s), + = extension
 };
 
 struct OutputConfig {
   std::string directory = "out";
   std::int64_t thermo_interval = 100;
+  std::int64_t dump_interval = 0;    //!< 0: no per-particle dump
+  std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",
+                                       "contacts"};
 };
 
 struct RunConfig {
   std::string input_file;
   std::optional<double> timestep;  //!< nullopt: automatic (see physics/timestep.hpp)
   std::array<double, 3> gravity{{0.0, 0.0, 0.0}};
+  double max_overlap = 0.05;            //!< safety stop: δ / min(r_i, r_j) above this
+  std::int64_t check_interval = 100;    //!< steps between safety checks
   MaterialConfig material;
   SampleConfig sample;
   NeighborConfig neighbor;

@@ -483,6 +483,39 @@ std::vector<int64_t> TableReader::integer_list(const std::string& key, IntRange 
   return v;
 }
 
+std::vector<std::string> TableReader::choice_list(const std::string& key, const std::vector<std::string>& allowed) {
+  const std::string expected = "non-empty array of " + quoted_list(allowed, "\"");
+  const toml::node* n = lookup(*s_, key);
+  if (!n) missing(*s_, key, expected);
+  const toml::array* a = n->as_array();
+  if (!a || a->empty()) wrong_type(node_loc(*s_, key, *n), qualified(*s_, key), *n, expected);
+  std::vector<std::string> v;
+  for (size_t i = 0; i < a->size(); ++i) {
+    const toml::node& e = *a->get(i);
+    const std::string label = qualified(*s_, key) + "[" + std::to_string(i + 1) + "]";
+    const std::string loc = node_loc(*s_, key, e);
+    if (!e.is_string()) wrong_type(loc, label, e, "string");
+    const std::string x = e.as_string()->get();
+    if (std::find(allowed.begin(), allowed.end(), x) == allowed.end()) {
+      const auto near = nearest(x, allowed);
+      fail(loc + ": " + label + " = \"" + x + "\" is not one of " + quoted_list(allowed, "\"") +
+           (near ? "; did you mean \"" + *near + "\"?" : ""));
+    }
+    v.push_back(x);
+  }
+  return v;
+}
+
+void TableReader::declare(const std::string& key) { lookup(*s_, key); }
+
+std::optional<double> TableReader::optional_real(const std::string& key, RealRange r, const std::string& units) {
+  if (!has(key)) {
+    lookup(*s_, key);
+    return std::nullopt;
+  }
+  return real(key, r, units);
+}
+
 void TableReader::finish() {
   // All unknown keys at once, in file order, so one run shows every typo.
   std::vector<std::tuple<uint32_t, uint32_t, std::string>> errs;

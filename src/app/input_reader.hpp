@@ -131,6 +131,12 @@ class TableReader {
   std::vector<double> real_list(const std::string& key, RealRange each,
                                 const std::string& units = "");  // required, non-empty
   std::vector<int64_t> integer_list(const std::string& key, IntRange each);  // required, non-empty
+  //! Required non-empty array of strings, each one of `allowed`.
+  std::vector<std::string> choice_list(const std::string& key, const std::vector<std::string>& allowed);
+  //! Marks a key as valid in this table without reading it (it is read elsewhere, or optional).
+  void declare(const std::string& key);
+  //! nullopt when absent (the key still counts as valid).
+  std::optional<double> optional_real(const std::string& key, RealRange r, const std::string& units = "");
 
   // Throws InputError listing every key present in this table that was never asked for.
   // Not recursive: each sub-table reader has its own finish().

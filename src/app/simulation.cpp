@@ -5,17 +5,17 @@ namespace polydem::app {
 Simulation::Simulation(SimulationState state, IntegratorSettings integrator)
     : state_(std::move(state)), integrator_(integrator) {}
 
-void Simulation::add_module(std::unique_ptr<StepModule> module) { modules_.push_back(std::move(module)); }
+void Simulation::add_module(std::shared_ptr<StepModule> module) { modules_.push_back(std::move(module)); }
 
-void Simulation::compute_forces() {
+void Simulation::compute_forces(ForcePass pass) {
   state_.particles.zero_forces();
-  for (auto& m : modules_) m->compute_forces(state_);
+  for (auto& m : modules_) m->compute_forces(state_, pass);
 }
 
 void Simulation::setup() {
   for (auto& m : modules_) m->setup(state_);
   for (auto& m : modules_) m->pre_force(state_);
-  compute_forces();
+  compute_forces(ForcePass::setup);
 }
 
 std::int64_t Simulation::run(std::int64_t steps) {
@@ -31,7 +31,7 @@ std::int64_t Simulation::run(std::int64_t steps) {
     remap_positions_affine(state_.box, next, particles.position, particles.size());
     state_.box = next;
     for (auto& m : modules_) m->pre_force(state_);         // exchange, neighbor rebuild if needed
-    compute_forces();                                       // contact forces and torques
+    compute_forces(ForcePass::step);                        // contact forces and torques
     integrator_.final_integrate(particles, dt);            // second half kick
     state_.step += 1;
     state_.time += dt;

@@ -20,6 +20,10 @@ struct SimulationState {
   double time = 0.0;
 };
 
+//! Which force evaluation this is: the set-up pass before a run recomputes forces for the current
+//! state without advancing any history (so a run split in two equals one run); a step pass does.
+enum class ForcePass { setup, step };
+
 //! A piece of the step. Every hook is optional; they are called in the order modules were added.
 class StepModule {
  public:
@@ -27,7 +31,7 @@ class StepModule {
   virtual std::string name() const = 0;
   virtual void setup(SimulationState&) {}            //!< before the first step of a run (forces valid after)
   virtual void pre_force(SimulationState&) {}        //!< after the drift: exchange, neighbor rebuild
-  virtual void compute_forces(SimulationState&) {}   //!< accumulate into force and torque
+  virtual void compute_forces(SimulationState&, ForcePass) {}  //!< accumulate force and torque
   virtual void end_of_step(SimulationState&) {}      //!< after the final kick: servos, diagnostics, output
   virtual bool stop_requested(const SimulationState&) const { return false; }
 };
@@ -38,7 +42,9 @@ class Simulation {
 
   SimulationState& state() { return state_; }
   const SimulationState& state() const { return state_; }
-  void add_module(std::unique_ptr<StepModule> module);
+  //! Modules are shared: those with state that outlives a stage (contacts and their history)
+  //! are kept by the driver across stages.
+  void add_module(std::shared_ptr<StepModule> module);
   void clear_modules() { modules_.clear(); }
 
   //! Forces for the current positions (called once before a run so that the first kick is right).
@@ -47,11 +53,11 @@ class Simulation {
   std::int64_t run(std::int64_t steps);
 
  private:
-  void compute_forces();
+  void compute_forces(ForcePass pass);
 
   SimulationState state_;
   VelocityVerlet integrator_;
-  std::vector<std::unique_ptr<StepModule>> modules_;
+  std::vector<std::shared_ptr<StepModule>> modules_;
 };
 
 }  // namespace polydem::app

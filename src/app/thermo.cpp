@@ -32,35 +32,47 @@ ThermoValues compute_thermo(const Particles& p) {
 }
 
 ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, std::int64_t stage_first_step,
-                           std::int64_t stage_steps, bool print)
+                           std::int64_t stage_steps, bool print, ThermoColumns extra)
     : interval_(interval), first_step_(stage_first_step), stage_steps_(stage_steps), print_(print),
-      tty_(print && ::isatty(STDOUT_FILENO)) {
+      extra_(std::move(extra)), tty_(print && ::isatty(STDOUT_FILENO)) {
   if (!csv_path.empty()) {
     const bool fresh = !std::ifstream(csv_path).good();
     csv_.open(csv_path, std::ios::app);
-    if (fresh) csv_ << "step,time,kinetic_translational,kinetic_rotational,volume\n";
+    if (fresh) {
+      csv_ << "step,time,kinetic_translational,kinetic_rotational,volume";
+      for (const auto& name : extra_.names) csv_ << "," << name;
+      csv_ << "\n";
+    }
     csv_ << std::setprecision(12);
   }
 }
 
 void ThermoOutput::setup(SimulationState& state) {
   start_ = last_progress_ = std::chrono::steady_clock::now();
-  if (print_)
-    std::printf("%12s %14s %14s %14s %14s\n", "step", "time", "ke_trans", "ke_rot", "volume");
+  if (print_) {
+    std::printf("%12s %14s %14s %14s %14s", "step", "time", "ke_trans", "ke_rot", "volume");
+    for (const auto& name : extra_.names) std::printf(" %14s", name.c_str());
+    std::printf("\n");
+  }
   if (state.step == first_step_) write(state);
 }
 
 void ThermoOutput::write(const SimulationState& state) {
   const ThermoValues t = compute_thermo(state.particles);
+  const std::vector<double> extra = extra_.values ? extra_.values(state) : std::vector<double>{};
   if (print_) {
     if (tty_) std::printf("\r\033[K");
-    std::printf("%12lld %14.6e %14.6e %14.6e %14.6e\n", static_cast<long long>(state.step), state.time,
+    std::printf("%12lld %14.6e %14.6e %14.6e %14.6e", static_cast<long long>(state.step), state.time,
                 t.kinetic_translational, t.kinetic_rotational, state.box.volume());
+    for (double v : extra) std::printf(" %14.6g", v);
+    std::printf("\n");
     std::fflush(stdout);
   }
   if (csv_.is_open()) {
     csv_ << state.step << "," << state.time << "," << t.kinetic_translational << "," << t.kinetic_rotational
-         << "," << state.box.volume() << "\n";
+         << "," << state.box.volume();
+    for (double v : extra) csv_ << "," << v;
+    csv_ << "\n";
     csv_.flush();
   }
 }

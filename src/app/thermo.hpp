@@ -3,6 +3,8 @@
 //! line with elapsed time and ETA when stdout is a terminal.
 #include <chrono>
 #include <fstream>
+#include <functional>
+#include <vector>
 #include <string>
 
 #include "app/simulation.hpp"
@@ -17,11 +19,17 @@ struct ThermoValues {
 
 ThermoValues compute_thermo(const Particles& particles);
 
+//! Further thermo columns from other modules (name, value), e.g. contact counts.
+struct ThermoColumns {
+  std::vector<std::string> names;
+  std::function<std::vector<double>(const SimulationState&)> values;
+};
+
 class ThermoOutput : public StepModule {
  public:
   //! csv_path empty: terminal only. stage_steps: for the ETA.
   ThermoOutput(std::int64_t interval, const std::string& csv_path, std::int64_t stage_first_step,
-               std::int64_t stage_steps, bool print);
+               std::int64_t stage_steps, bool print, ThermoColumns extra = {});
   std::string name() const override { return "thermo"; }
   void setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
@@ -30,6 +38,7 @@ class ThermoOutput : public StepModule {
   void write(const SimulationState& state);
   std::int64_t interval_, first_step_, stage_steps_;
   bool print_;
+  ThermoColumns extra_;
   std::ofstream csv_;
   std::chrono::steady_clock::time_point start_, last_progress_;
   bool tty_;

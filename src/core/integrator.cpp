@@ -17,7 +17,7 @@ void half_kick(Particles& p, double dt, const Vec3& gravity) {
       "polydem::half_kick", Kokkos::RangePolicy<ExecSpace>(0, p.size()), KOKKOS_LAMBDA(const int i) {
         if (flags(i) & particle_flag::frozen) return;
         const double dt_over_m = half_dt / m(i);
-        const double dt_over_inertia = half_dt / inertia(i);
+        const double dt_over_inertia = flags(i) & particle_flag::fixed_rotation ? 0.0 : half_dt / inertia(i);
         for (int d = 0; d < 3; ++d) {
           v(i, d) += dt_over_m * f(i, d) + half_dt * gravity[d];
           w(i, d) += dt_over_inertia * t(i, d);

@@ -12,6 +12,9 @@ namespace polydem {
 namespace particle_flag {
 //! Velocity and angular velocity are prescribed (held at their current value; forces ignored).
 constexpr int frozen = 1;
+//! Angular velocity is held (torques ignored); translation is free. Isolates sliding from
+//! rolling, e.g. in friction tests.
+constexpr int fixed_rotation = 2;
 }  // namespace particle_flag
 
 //! Host-side copy of the particle state (input files, sample generation, output, tests).

@@ -1,0 +1,4 @@
+# Benchmarks: built with the project, run by hand (not CTest tests). Results go to RESULTS.md.
+add_executable(neighbor_bench neighbor_bench.cpp)
+target_link_libraries(neighbor_bench PRIVATE polydem_lib)
+set_target_properties(neighbor_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/perf)

@@ -1,0 +1,57 @@
+#pragma once
+//! The contact step module: neighbor search with a skin (rebuilt when the criterion says so,
+//! particles re-sorted for locality each time, history carried over), Hertz–Mindlin forces, and
+//! the safety check that stops a run whose overlaps grow too large or whose state is not finite.
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "app/simulation.hpp"
+#include "neighbor/neighbor_search.hpp"
+#include "neighbor/rebuild_criterion.hpp"
+#include "physics/contact_forces.hpp"
+
+namespace polydem::app {
+
+//! Thrown by the safety check; the driver writes a final state file before reporting it.
+struct SafetyStop : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct ContactSettings {
+  std::string method = "multi";   //!< neighbor search: multi | bin | brute
+  int levels = 0;                 //!< 0: automatic
+  double skin = 0.0;              //!< Verlet skin (m)
+  double max_overlap_ratio = 0.05;  //!< stop when δ / min(r_i, r_j) exceeds this
+  std::int64_t check_interval = 100;  //!< steps between safety checks
+};
+
+class ContactModule : public StepModule {
+ public:
+  ContactModule(const ContactSettings& settings, const physics::HertzMindlinParams& params);
+
+  std::string name() const override { return "contacts"; }
+  void setup(SimulationState& state) override;
+  void pre_force(SimulationState& state) override;
+  void compute_forces(SimulationState& state, ForcePass pass) override;
+  void end_of_step(SimulationState& state) override;
+
+  void set_friction(double friction) { forces_.set_friction(friction); }
+  physics::ContactForces& forces() { return forces_; }
+  const physics::ContactForces& forces() const { return forces_; }
+  neighbor::NeighborSearch& search() { return *search_; }
+  long long rebuilds() const { return criterion_.builds(); }
+  //! Runs the safety check now; throws SafetyStop naming the particles and the step.
+  void check_safety(const SimulationState& state) const;
+
+ private:
+  void rebuild(SimulationState& state);
+
+  ContactSettings settings_;
+  std::unique_ptr<neighbor::NeighborSearch> search_;
+  neighbor::RebuildCriterion criterion_;
+  physics::ContactForces forces_;
+  bool built_ = false;
+};
+
+}  // namespace polydem::app

@@ -1,0 +1,185 @@
+#include "neighbor/multi_level_search.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <utility>
+
+#include "neighbor/pair_traversal.hpp"
+
+namespace polydem::neighbor {
+
+namespace {
+
+struct CountVisitor {
+  long long candidates = 0;
+  int pairs = 0;
+  KOKKOS_INLINE_FUNCTION void candidate() { ++candidates; }
+  KOKKOS_INLINE_FUNCTION void pair(int) { ++pairs; }
+};
+
+struct FillVisitor {
+  Kokkos::View<int*, MemSpace> neighbors;
+  int next;
+  KOKKOS_INLINE_FUNCTION void candidate() {}
+  KOKKOS_INLINE_FUNCTION void pair(int j) { neighbors(next++) = j; }
+};
+
+//! Smallest and largest radius.
+std::pair<double, double> radius_range(const Particles& particles) {
+  const ScalarView radius = particles.radius;
+  using Reducer = Kokkos::MinMax<double>;
+  Reducer::value_type range;
+  Kokkos::parallel_reduce(
+      "neighbor::radius_range", Kokkos::RangePolicy<ExecSpace>(0, particles.size()),
+      KOKKOS_LAMBDA(const int i, Reducer::value_type& r) {
+        r.min_val = math::fmin(r.min_val, radius(i));
+        r.max_val = math::fmax(r.max_val, radius(i));
+      },
+      Reducer(range));
+  return {range.min_val, range.max_val};
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+MultiLevelSearch::MultiLevelSearch(LevelSpec spec, std::string method)
+    : spec_(std::move(spec)), method_(std::move(method)) {}
+
+SizeLevels MultiLevelSearch::levels_for(const Particles& particles, double skin, int count) const {
+  const auto [r_min, r_max] = radius_range(particles);
+  const double s_min = 2.0 * r_min + skin, s_max = 2.0 * r_max + skin;
+  if (!spec_.upper_diameters.empty()) return levels_from_diameters(spec_.upper_diameters, skin, s_max);
+  return log_spaced_levels(s_min, s_max, count);
+}
+
+// Times candidate level counts on the configuration at hand and keeps the fastest: the best
+// count depends on the size distribution (the paper found 2 to 3 for continuous PSDs; samples
+// with many fines gain from more). Candidates go from the most levels down: fewer levels only
+// get dearer once they lose (a single level at size ratio 50 costs ~1000x more than four), so
+// the descent stops at the first count more than twice as slow as the best so far.
+void MultiLevelSearch::choose_level_count(const Particles& particles, const PeriodicBox& box, double skin,
+                                          NeighborList& list) {
+  const auto [r_min, r_max] = radius_range(particles);
+  const double ratio = (2.0 * r_max + skin) / (2.0 * r_min + skin);
+  // One more level per doubling of the size range, at most kAutoMaxLevels.
+  const int candidates = std::max(1, std::min(kAutoMaxLevels, 1 + static_cast<int>(std::log2(ratio))));
+  auto_seconds_.assign(static_cast<std::size_t>(candidates), 0.0);
+  double best = std::numeric_limits<double>::max();
+  for (int count = candidates; count >= 1; --count) {
+    const SizeLevels levels = levels_for(particles, skin, count);
+    double fastest = std::numeric_limits<double>::max();
+    for (int repeat = 0; repeat < (candidates > 1 ? 2 : 1) && fastest <= 2.0 * best; ++repeat) {
+      Kokkos::fence();
+      const auto start = std::chrono::steady_clock::now();
+      build_with(levels, particles, box, skin, list);
+      Kokkos::fence();
+      fastest = std::min(fastest, seconds_since(start));
+    }
+    auto_seconds_[static_cast<std::size_t>(count - 1)] = fastest;
+    if (fastest < best) {
+      best = fastest;
+      auto_count_ = count;
+    }
+    if (fastest > 2.0 * best) break;
+  }
+}
+
+Kokkos::View<int*, MemSpace> MultiLevelSearch::locality_order(const Particles& particles, const PeriodicBox& box,
+                                                              double skin) {
+  if (particles.size() == 0) return Kokkos::View<int*, MemSpace>("neighbor::order", 0);
+  const int count = spec_.count > 0 ? spec_.count : (auto_count_ > 0 ? auto_count_ : 1);
+  // Before the automatic choice has run, order by a single level: still cell-local.
+  levels_ = levels_for(particles, skin, count);
+  bin_particles(particles, box, skin, levels_, grids_, bins_);
+  Kokkos::View<int*, MemSpace> order(Kokkos::ViewAllocateWithoutInitializing("neighbor::order"),
+                                     particles.size());
+  Kokkos::deep_copy(order, bins_.slot_particle);
+  return order;
+}
+
+void MultiLevelSearch::build(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list) {
+  Kokkos::fence();
+  const auto start = std::chrono::steady_clock::now();
+  if (particles.size() == 0) {
+    list.offsets = Kokkos::View<int*, MemSpace>("neighbor::offsets", 1);
+    list.neighbors = Kokkos::View<int*, MemSpace>("neighbor::neighbors", 0);
+    list.count = 0;
+    list.cutoff_skin = skin;
+    stats_ = NeighborStats{0, 0, 0, stats_.builds + 1, 0, 0.0};
+    return;
+  }
+  require_box_fits(box, largest_cutoff(particles, skin));
+  if (spec_.count == 0 && spec_.upper_diameters.empty() && auto_count_ == 0)
+    choose_level_count(particles, box, skin, list);
+  const int count = spec_.count > 0 ? spec_.count : auto_count_;
+  build_with(levels_for(particles, skin, count), particles, box, skin, list);
+  Kokkos::fence();
+  stats_.build_seconds = seconds_since(start);
+  stats_.builds += 1;
+}
+
+void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& particles, const PeriodicBox& box,
+                                  double skin, NeighborList& list) {
+  const int n = particles.size();
+  levels_ = levels;
+  bin_particles(particles, box, skin, levels_, grids_, bins_);
+  make_stencils(grids_, stencils_);
+  const PairTraversal traversal(grids_, stencils_, bins_, box, skin);
+
+  // Count pass: pairs per row (row = particle index) and candidates examined.
+  if (list.offsets.extent(0) != static_cast<std::size_t>(n) + 1)
+    list.offsets = Kokkos::View<int*, MemSpace>("neighbor::offsets", n + 1);
+  const auto offsets = list.offsets;
+  const auto slot_particle = bins_.slot_particle;
+  long long candidates = 0;
+  Kokkos::parallel_reduce(
+      "neighbor::count_pairs", Kokkos::RangePolicy<ExecSpace>(0, n),
+      KOKKOS_LAMBDA(const int k, long long& examined) {
+        CountVisitor visit;
+        traversal.for_each_partner(k, visit);
+        offsets(slot_particle(k)) = visit.pairs;
+        examined += visit.candidates;
+      },
+      candidates);
+  const int pairs = counts_to_offsets(offsets);
+
+  // Fill pass: the same traversal writes each row into its reserved range.
+  if (list.neighbors.extent(0) != static_cast<std::size_t>(pairs))
+    list.neighbors = Kokkos::View<int*, MemSpace>(Kokkos::ViewAllocateWithoutInitializing("neighbor::neighbors"), pairs);
+  const auto neighbors = list.neighbors;
+  Kokkos::parallel_for(
+      "neighbor::fill_pairs", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int k) {
+        FillVisitor visit{neighbors, offsets(slot_particle(k))};
+        traversal.for_each_partner(k, visit);
+      });
+  list.count = n;
+  list.cutoff_skin = skin;
+
+  stats_.candidates = candidates;
+  stats_.pairs = pairs;
+  stats_.levels = levels_.count();
+  stats_.memory_bytes = bins_.memory_bytes() + stencils_.offsets.span() * sizeof(int) +
+                        (list.offsets.span() + list.neighbors.span()) * sizeof(int);
+}
+
+void MultiLevelSearch::print_levels(std::ostream& out) const {
+  out << "neighbor search '" << method_ << "': " << levels_.count() << " level(s)";
+  if (!auto_seconds_.empty()) {
+    out << ", chosen automatically from build times";
+    char cell[64];
+    for (std::size_t c = 0; c < auto_seconds_.size(); ++c) {
+      if (auto_seconds_[c] == 0.0) continue;  // not tried: the descent stopped above it
+      std::snprintf(cell, sizeof cell, " %zu:%.3g s", c + 1, auto_seconds_[c]);
+      out << cell;
+    }
+  }
+  out << "\n";
+  neighbor::print_levels(out, level_summaries());
+}
+
+}  // namespace polydem::neighbor

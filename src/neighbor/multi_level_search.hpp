@@ -1,0 +1,53 @@
+#pragma once
+//! The hierarchical stencil search ("multi"), and with one level the standard link-cell ("bin").
+//! See size_levels.hpp (levels), cell_grid.hpp (grids, binning, bounded memory), stencil.hpp
+//! (stencils per level pair) and pair_traversal.hpp (the candidate loop).
+#include <vector>
+
+#include "neighbor/cell_grid.hpp"
+#include "neighbor/neighbor_search.hpp"
+#include "neighbor/stencil.hpp"
+
+namespace polydem::neighbor {
+
+class MultiLevelSearch final : public NeighborSearch {
+ public:
+  //! `method` is the name reported ("multi" or "bin").
+  MultiLevelSearch(LevelSpec spec, std::string method);
+
+  std::string method() const override { return method_; }
+  Kokkos::View<int*, MemSpace> locality_order(const Particles& particles, const PeriodicBox& box,
+                                              double skin) override;
+  void build(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list) override;
+  const NeighborStats& stats() const override { return stats_; }
+  void print_levels(std::ostream& out) const override;
+
+  //! Rows of the level table of the last build.
+  std::vector<LevelSummary> level_summaries() const { return summarize(levels_, grids_); }
+  //! Level of every particle (by particle index) at the last build or locality_order.
+  Kokkos::View<int*, MemSpace> particle_levels() const { return bins_.particle_level; }
+
+  //! Most level counts the automatic choice tries.
+  static constexpr int kAutoMaxLevels = 6;
+  //! Build time (s) of each candidate count 1, 2, ... once the automatic choice has run (0 for
+  //! counts it did not need to try).
+  const std::vector<double>& automatic_timings() const { return auto_seconds_; }
+
+ private:
+  SizeLevels levels_for(const Particles& particles, double skin, int count) const;
+  void choose_level_count(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list);
+  void build_with(const SizeLevels& levels, const Particles& particles, const PeriodicBox& box, double skin,
+                  NeighborList& list);
+
+  LevelSpec spec_;
+  std::string method_;
+  int auto_count_ = 0;               //!< level count chosen automatically (0: not yet)
+  std::vector<double> auto_seconds_;  //!< build time of each candidate count 1, 2, ...
+  SizeLevels levels_;
+  LevelGrids grids_;
+  CellBins bins_;
+  StencilTable stencils_;
+  NeighborStats stats_;
+};
+
+}  // namespace polydem::neighbor

@@ -1,0 +1,260 @@
+#include "physics/contact_forces.hpp"
+
+namespace polydem::physics {
+
+namespace {
+
+using IndexView = Kokkos::View<int*, MemSpace>;
+
+//! The geometry and kinematics of pair (i, j) through the minimum image.
+KOKKOS_INLINE_FUNCTION bool contact_kinematics(const Particles& p, const PeriodicBox& box, int i, int j,
+                                               ContactKinematics& c) {
+  const Vec3 branch = box.minimum_image(load3(p.position, i) - load3(p.position, j));
+  const double distance2 = norm2(branch);
+  const double radius_sum = p.radius(i) + p.radius(j);
+  if (distance2 >= radius_sum * radius_sum) return false;
+  c.distance = math::sqrt(distance2);
+  c.normal = (1.0 / c.distance) * branch;
+  c.overlap = radius_sum - c.distance;
+  c.radius_i = p.radius(i);
+  c.radius_j = p.radius(j);
+  c.effective_radius = c.radius_i * c.radius_j / radius_sum;
+  c.effective_mass = p.mass(i) * p.mass(j) / (p.mass(i) + p.mass(j));
+  // Streaming velocities plus the affine field's difference across the branch vector.
+  c.relative_velocity = load3(p.velocity, i) - load3(p.velocity, j) + box.affine_velocity(branch);
+  c.angular_velocity_i = load3(p.angular_velocity, i);
+  c.angular_velocity_j = load3(p.angular_velocity, j);
+  return true;
+}
+
+//! Index of partner `partner` in row `row` of a CSR list, or −1.
+KOKKOS_INLINE_FUNCTION int find_slot(const IndexView& offsets, const IndexView& neighbors, int row, int partner) {
+  for (int s = offsets(row); s < offsets(row + 1); ++s)
+    if (neighbors(s) == partner) return s;
+  return -1;
+}
+
+}  // namespace
+
+void ContactForces::adopt_list(const neighbor::NeighborList& list, const IndexView& order) {
+  const int pairs = list.pairs();
+  SlotVectorView history("tangential_history", pairs);
+  if (list_.count > 0 && history_.extent(0) > 0) {
+    const IndexView old_offsets = list_.offsets, old_neighbors = list_.neighbors;
+    const SlotVectorView old_history = history_;
+    const IndexView offsets = list.offsets, neighbors = list.neighbors;
+    const int old_count = list_.count;
+    const bool reordered = order.extent(0) > 0;
+    Kokkos::parallel_for(
+        "polydem::transfer_history", Kokkos::RangePolicy<ExecSpace>(0, list.count), KOKKOS_LAMBDA(const int i) {
+          const int old_i = reordered ? order(i) : i;
+          for (int s = offsets(i); s < offsets(i + 1); ++s) {
+            const int j = neighbors(s);
+            const int old_j = reordered ? order(j) : j;
+            double sign = 1.0;
+            int old_s = old_i < old_count ? find_slot(old_offsets, old_neighbors, old_i, old_j) : -1;
+            if (old_s < 0 && old_j < old_count) {  // the pair was stored the other way round
+              old_s = find_slot(old_offsets, old_neighbors, old_j, old_i);
+              sign = -1.0;
+            }
+            for (int d = 0; d < 3; ++d) history(s, d) = old_s >= 0 ? sign * old_history(old_s, d) : 0.0;
+          }
+        });
+  }
+  history_ = history;
+  list_ = list;
+  slot_force_ = SlotVectorView("slot_force", pairs);
+  slot_torque_j_ = SlotVectorView("slot_torque_j", pairs);
+
+  // Transposed index: for each particle, the slots in which it is the partner j, in slot order.
+  const int n = list.count;
+  IndexView counts("reverse_counts", n + 1);
+  const IndexView neighbors = list.neighbors;
+  Kokkos::parallel_for(
+      "polydem::reverse_count", Kokkos::RangePolicy<ExecSpace>(0, pairs),
+      KOKKOS_LAMBDA(const int s) { Kokkos::atomic_increment(&counts(neighbors(s))); });
+  IndexView offsets("reverse_offsets", n + 1);
+  Kokkos::parallel_scan(
+      "polydem::reverse_scan", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
+      KOKKOS_LAMBDA(const int i, int& running, const bool final) {
+        if (final) offsets(i) = running;
+        running += i < n ? counts(i) : 0;
+      });
+  IndexView cursor("reverse_cursor", n);
+  IndexView slots("reverse_slots", pairs);
+  Kokkos::parallel_for(
+      "polydem::reverse_fill", Kokkos::RangePolicy<ExecSpace>(0, pairs), KOKKOS_LAMBDA(const int s) {
+        const int j = neighbors(s);
+        slots(offsets(j) + Kokkos::atomic_fetch_add(&cursor(j), 1)) = s;
+      });
+  // The fill order is racy; sorting each (short) row makes the gather order deterministic.
+  Kokkos::parallel_for(
+      "polydem::reverse_sort", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int j) {
+        for (int a = offsets(j) + 1; a < offsets(j + 1); ++a) {
+          const int value = slots(a);
+          int b = a - 1;
+          while (b >= offsets(j) && slots(b) > value) {
+            slots(b + 1) = slots(b);
+            --b;
+          }
+          slots(b + 1) = value;
+        }
+      });
+  reverse_offsets_ = offsets;
+  reverse_slots_ = slots;
+}
+
+void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
+  const HertzMindlinParams params = params_;
+  const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
+  const SlotVectorView history = history_, slot_force = slot_force_, slot_torque_j = slot_torque_j_;
+  const Particles particles = p;
+  const VectorView force = p.force, torque = p.torque;
+
+  Kokkos::parallel_for(
+      "polydem::hertz_mindlin_pairs", Kokkos::RangePolicy<ExecSpace>(0, list_.count), KOKKOS_LAMBDA(const int i) {
+        Vec3 force_i{{0.0, 0.0, 0.0}}, torque_i{{0.0, 0.0, 0.0}};
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          const int j = neighbors(s);
+          ContactKinematics c;
+          if (!contact_kinematics(particles, box, i, j, c)) {
+            for (int d = 0; d < 3; ++d) {
+              if (advance_history) history(s, d) = 0.0;  // contact lost: the spring is released
+              slot_force(s, d) = 0.0;
+              slot_torque_j(s, d) = 0.0;
+            }
+            continue;
+          }
+          Vec3 displacement = load3(history, s);
+          const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
+          if (advance_history) store3(history, s, displacement);
+          store3(slot_force, s, r.force_on_i);
+          store3(slot_torque_j, s, r.torque_on_j);
+          force_i = force_i + r.force_on_i;
+          torque_i = torque_i + r.torque_on_i;
+        }
+        for (int d = 0; d < 3; ++d) {
+          force(i, d) += force_i[d];
+          torque(i, d) += torque_i[d];
+        }
+      });
+
+  const IndexView reverse_offsets = reverse_offsets_, reverse_slots = reverse_slots_;
+  Kokkos::parallel_for(
+      "polydem::gather_partner_forces", Kokkos::RangePolicy<ExecSpace>(0, list_.count),
+      KOKKOS_LAMBDA(const int j) {
+        Vec3 f{{0.0, 0.0, 0.0}}, t{{0.0, 0.0, 0.0}};
+        for (int a = reverse_offsets(j); a < reverse_offsets(j + 1); ++a) {
+          const int s = reverse_slots(a);
+          f = f - load3(slot_force, s);
+          t = t + load3(slot_torque_j, s);
+        }
+        for (int d = 0; d < 3; ++d) {
+          force(j, d) += f[d];
+          torque(j, d) += t[d];
+        }
+      });
+}
+
+ContactCheck ContactForces::check(const Particles& p, const PeriodicBox& box) const {
+  const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
+  const Particles particles = p;
+  // Max overlap ratio with its location: reduce over (ratio, slot) packed by comparing ratios.
+  using MaxLoc = Kokkos::MaxLoc<double, int>;
+  typename MaxLoc::value_type worst;
+  int contacts = 0;
+  Kokkos::parallel_reduce(
+      "polydem::contact_check", Kokkos::RangePolicy<ExecSpace>(0, list_.count),
+      KOKKOS_LAMBDA(const int i, typename MaxLoc::value_type& w) {
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          ContactKinematics c;
+          if (!contact_kinematics(particles, box, i, neighbors(s), c)) continue;
+          const double ratio = c.overlap / math::fmin(c.radius_i, c.radius_j);
+          if (ratio > w.val) {
+            w.val = ratio;
+            w.loc = s;
+          }
+        }
+      },
+      MaxLoc(worst));
+  Kokkos::parallel_reduce(
+      "polydem::contact_count", Kokkos::RangePolicy<ExecSpace>(0, list_.count),
+      KOKKOS_LAMBDA(const int i, int& count) {
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          ContactKinematics c;
+          if (contact_kinematics(particles, box, i, neighbors(s), c)) ++count;
+        }
+      },
+      contacts);
+  // First particle (lowest index) with a non-finite state.
+  int bad = p.size();
+  Kokkos::parallel_reduce(
+      "polydem::finite_check", Kokkos::RangePolicy<ExecSpace>(0, p.size()),
+      KOKKOS_LAMBDA(const int i, int& first) {
+        for (int d = 0; d < 3; ++d) {
+          const double sum = particles.position(i, d) + particles.velocity(i, d) + particles.force(i, d) +
+                             particles.angular_velocity(i, d) + particles.torque(i, d);
+          if (!(sum == sum) || sum - sum != 0.0) first = i < first ? i : first;  // NaN or inf
+        }
+      },
+      Kokkos::Min<int>(bad));
+
+  ContactCheck out;
+  out.contacts = contacts;
+  // Only the few entries that name the culprits come back to the host.
+  const auto fetch = [](const auto& view, int index) {
+    auto one = Kokkos::subview(view, std::make_pair(index, index + 1));
+    auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), one);
+    return host(0);
+  };
+  if (contacts > 0 && worst.loc >= 0) {
+    out.max_overlap_ratio = worst.val;
+    // The row that owns slot worst.loc.
+    int row = 0;
+    const int slot = worst.loc;
+    Kokkos::parallel_reduce(
+        "polydem::slot_owner", Kokkos::RangePolicy<ExecSpace>(0, list_.count),
+        KOKKOS_LAMBDA(const int i, int& owner) {
+          if (offsets(i) <= slot && slot < offsets(i + 1)) owner = i;
+        },
+        Kokkos::Max<int>(row));
+    out.worst_i = fetch(p.id, row);
+    out.worst_j = fetch(p.id, fetch(neighbors, worst.loc));
+  }
+  if (bad < p.size()) {
+    out.finite = false;
+    out.non_finite_id = fetch(p.id, bad);
+  }
+  return out;
+}
+
+Kokkos::View<int*, MemSpace> ContactForces::contact_counts(const Particles& p, const PeriodicBox& box) const {
+  const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
+  const IndexView reverse_offsets = reverse_offsets_, reverse_slots = reverse_slots_;
+  const SlotVectorView slot_force = slot_force_;
+  const Particles particles = p;
+  IndexView counts("contact_counts", p.size());
+  Kokkos::parallel_for(
+      "polydem::contact_counts", Kokkos::RangePolicy<ExecSpace>(0, list_.count), KOKKOS_LAMBDA(const int i) {
+        int n = 0;
+        ContactKinematics c;
+        for (int s = offsets(i); s < offsets(i + 1); ++s)
+          if (contact_kinematics(particles, box, i, neighbors(s), c)) ++n;
+        for (int a = reverse_offsets(i); a < reverse_offsets(i + 1); ++a) {
+          const int s = reverse_slots(a);
+          int row = 0;  // the owner row of slot s: binary search in offsets
+          int lo = 0, hi = particles.size() > 0 ? static_cast<int>(offsets.extent(0)) - 1 : 0;
+          while (hi - lo > 1) {
+            const int mid = (lo + hi) / 2;
+            if (offsets(mid) <= s) lo = mid;
+            else hi = mid;
+          }
+          row = lo;
+          if (contact_kinematics(particles, box, row, i, c)) ++n;
+        }
+        counts(i) = n;
+      });
+  return counts;
+}
+
+}  // namespace polydem::physics

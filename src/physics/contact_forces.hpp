@@ -1,0 +1,61 @@
+#pragma once
+//! The loops that apply the Hertz–Mindlin law (hertz_mindlin.hpp) over a half neighbor list, and
+//! the per-contact tangential history that lives parallel to the list's slots.
+//!
+//! Accumulation is deterministic and atomic-free: the pair kernel sums each row's forces on i in
+//! registers and stores, per slot, what the pair does to j; a second kernel gathers those into j
+//! through a transposed index (sorted, so the summation order is fixed). Same input, same thread
+//! count, same trajectory, on every backend.
+#include "core/box.hpp"
+#include "core/particles.hpp"
+#include "neighbor/neighbor_list.hpp"
+#include "physics/hertz_mindlin.hpp"
+
+namespace polydem::physics {
+
+using SlotVectorView = Kokkos::View<double* [3], MemSpace>;
+
+//! What a scan of the current contacts finds (for the safety check and thermo).
+struct ContactCheck {
+  int contacts = 0;                //!< pairs with δ > 0
+  double max_overlap_ratio = 0.0;  //!< max δ / min(r_i, r_j)
+  GlobalId worst_i = -1, worst_j = -1;
+  bool finite = true;              //!< every position, velocity and force is finite
+  GlobalId non_finite_id = -1;
+};
+
+class ContactForces {
+ public:
+  explicit ContactForces(const HertzMindlinParams& params) : params_(params) {}
+
+  const HertzMindlinParams& params() const { return params_; }
+  void set_friction(double friction) { params_.friction = friction; }
+
+  //! Take a freshly built list. Each pair that was in the previous list keeps its tangential
+  //! history exactly (sign-flipped when its (i, j) order flipped); `order` maps new particle
+  //! indices to the indices the previous list was built on (empty View: unchanged order).
+  void adopt_list(const neighbor::NeighborList& list, const Kokkos::View<int*, MemSpace>& order);
+
+  //! Adds contact forces and torques to the particles; advances the tangential history by dt
+  //! unless this is the set-up pass before a run.
+  void compute(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
+
+  ContactCheck check(const Particles& particles, const PeriodicBox& box) const;
+  //! Contacts (δ > 0) per particle.
+  Kokkos::View<int*, MemSpace> contact_counts(const Particles& particles, const PeriodicBox& box) const;
+
+  const neighbor::NeighborList& list() const { return list_; }
+  //! Elastic tangential displacement of i relative to j, per list slot.
+  const SlotVectorView& tangential_history() const { return history_; }
+  SlotVectorView& tangential_history() { return history_; }
+
+ private:
+  HertzMindlinParams params_;
+  neighbor::NeighborList list_;
+  SlotVectorView history_;
+  SlotVectorView slot_force_;     //!< force on i of the slot's pair (the partner j gets minus it)
+  SlotVectorView slot_torque_j_;  //!< torque on the partner j
+  Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
+};
+
+}  // namespace polydem::physics

@@ -1,0 +1,144 @@
+#pragma once
+//! Simplified Hertz–Mindlin contact with viscoelastic (Tsuji) damping and Coulomb friction, as
+//! small inline functions over plain parameter and state structs. The loops that apply them are
+//! in contact_forces.cpp. Conventions follow LAMMPS `pair_style granular` (29 Sep 2021)
+//! `hertz/material E e ν tangential mindlin NULL x_γt μ damping tsuji`, so that forces agree
+//! with it to round-off (tests/test_lammps_peer.cpp):
+//!   n = (x_i − x_j)/|x_i − x_j| points from j to i; δ = r_i + r_j − |x_i − x_j| > 0 is contact;
+//!   R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j), a = sqrt(R* δ).
+#include "core/types.hpp"
+#include "physics/material.hpp"
+#include "physics/restitution.hpp"
+
+namespace polydem::physics {
+
+//! Device-side parameters (flattened from the material on the host).
+struct HertzMindlinParams {
+  double normal_modulus = 0.0;      //!< 4/3 E*: F_n,el = (4/3) E* a δ           (Hertz 1882)
+  double tangential_modulus = 0.0;  //!< 8 G*:   k_t = 8 G* a                     (Mindlin 1949)
+  double damping_alpha = 0.0;       //!< α: η_n = α sqrt(m* k_n), k_n = (4/3) E* a (restitution.hpp)
+  double tangential_damping = 0.0;  //!< x_γt: η_t = x_γt η_n
+  double friction = 0.0;            //!< Coulomb μ
+};
+
+//! Tsuji et al. (Powder Technol. 71, 1992) fit of the damping ratio that gives restitution e for
+//! a Hertzian viscoelastic contact (the polynomial LAMMPS uses for `damping tsuji`).
+KOKKOS_INLINE_FUNCTION double tsuji_alpha(double e) {
+  return 1.2728 - 4.2783 * e + 11.087 * e * e - 22.348 * e * e * e + 27.467 * e * e * e * e -
+         18.022 * e * e * e * e * e + 4.8218 * e * e * e * e * e * e;
+}
+
+//! Flattens the material into kernel parameters. α is solved from the restitution exactly
+//! (physics/restitution.hpp), not taken from the Tsuji fit.
+inline HertzMindlinParams make_hertz_mindlin_params(const ElasticMaterial& material, double restitution,
+                                                    double tangential_damping, double friction) {
+  HertzMindlinParams p;
+  p.normal_modulus = 4.0 / 3.0 * material.effective_modulus();
+  p.tangential_modulus = 8.0 * material.effective_shear_modulus();
+  p.damping_alpha = damping_for_restitution(restitution);
+  p.tangential_damping = tangential_damping;
+  p.friction = friction;
+  return p;
+}
+
+//! Hertz secant stiffness k_n = F_n,el / δ = (4/3) E* sqrt(R* δ).
+KOKKOS_INLINE_FUNCTION double hertz_secant_stiffness(const HertzMindlinParams& p, double effective_radius,
+                                                     double overlap) {
+  return p.normal_modulus * math::sqrt(effective_radius * overlap);
+}
+
+//! Elastic Hertz normal force magnitude F_n = (4/3) E* sqrt(R*) δ^{3/2}.
+KOKKOS_INLINE_FUNCTION double hertz_normal_force(const HertzMindlinParams& p, double effective_radius,
+                                                 double overlap) {
+  return hertz_secant_stiffness(p, effective_radius, overlap) * overlap;
+}
+
+//! Geometry and kinematics of one contact, computed by the loop from the two particles.
+struct ContactKinematics {
+  Vec3 normal;              //!< unit, from j to i
+  double distance;          //!< |x_i − x_j|
+  double overlap;           //!< δ
+  double radius_i, radius_j;
+  double effective_radius;  //!< R*
+  double effective_mass;    //!< m*
+  Vec3 relative_velocity;   //!< v_i − v_j of the centres (with the affine field difference)
+  Vec3 angular_velocity_i, angular_velocity_j;
+};
+
+//! What one contact does to its two spheres. The force on j is −force_on_i.
+struct ContactResult {
+  Vec3 force_on_i;
+  Vec3 torque_on_i;
+  Vec3 torque_on_j;
+  bool sliding;
+};
+
+//! Keeps the stored tangential displacement in the current tangent plane as the contact rotates:
+//! remove its normal component and rescale to the old magnitude. As in LAMMPS, the projection is
+//! skipped while the normal component is negligible (|h·n| k_t ≤ 1e-10 μ|F_n|).
+KOKKOS_INLINE_FUNCTION void rotate_into_tangent_plane(Vec3& displacement, const Vec3& normal,
+                                                      double tangential_stiffness, double force_limit) {
+  const double normal_part = dot(displacement, normal);
+  if (math::fabs(normal_part) * tangential_stiffness <= 1e-10 * force_limit) return;
+  const double before = math::sqrt(norm2(displacement));
+  displacement = displacement - normal_part * normal;
+  const double after = math::sqrt(norm2(displacement));
+  displacement = (after > 0.0 ? before / after : 0.0) * displacement;
+}
+
+//! One step of the contact law. `displacement` is the elastic tangential displacement of i's
+//! contact point relative to j's (the per-contact history); it is advanced by dt only when
+//! `advance_history` (not in the set-up force pass before a run, as in LAMMPS).
+KOKKOS_INLINE_FUNCTION ContactResult hertz_mindlin(const HertzMindlinParams& p, const ContactKinematics& c,
+                                                   Vec3& displacement, double dt, bool advance_history) {
+  const Vec3& n = c.normal;
+  // Normal: elastic Hertz plus viscous damping on the normal relative velocity. A non-cohesive
+  // contact cannot pull: the total is clamped at zero when damping would make it attractive
+  // while the spheres separate (LAMMPS: the `limit_damping` keyword).
+  const double contact_radius = math::sqrt(c.effective_radius * c.overlap);  // a
+  const double k_n = p.normal_modulus * contact_radius;                       // secant stiffness
+  const double normal_speed = dot(c.relative_velocity, n);
+  const double damping_normal = p.damping_alpha * math::sqrt(c.effective_mass * k_n);
+  const double normal_force = math::fmax(0.0, k_n * c.overlap - damping_normal * normal_speed);
+
+  // Relative tangential velocity of the contact points (rotation about the centres, full radii).
+  const Vec3 tangential_centres = c.relative_velocity - normal_speed * n;
+  const Vec3 spin_sum = c.radius_i * c.angular_velocity_i + c.radius_j * c.angular_velocity_j;
+  const Vec3 tangential_velocity = tangential_centres + cross(n, spin_sum);
+
+  // Tangential: Mindlin spring k_t = 8 G* a on the stored displacement, damping, Coulomb μ|F_n|.
+  const double k_t = p.tangential_modulus * contact_radius;
+  const double damping_tangential = p.tangential_damping * damping_normal;
+  const double force_limit = p.friction * math::fabs(normal_force);
+  if (advance_history) {
+    rotate_into_tangent_plane(displacement, n, k_t, force_limit);
+    displacement = displacement + dt * tangential_velocity;
+  }
+  Vec3 tangential_force = -k_t * displacement - damping_tangential * tangential_velocity;
+  const double magnitude2 = norm2(tangential_force);
+  bool sliding = false;
+  if (magnitude2 > force_limit * force_limit) {
+    // Slide: the force moves onto the Coulomb cone and the spring keeps the displacement that
+    // this force implies, h = −(F_t + η_t v_t)/k_t. A contact without a spring has no friction.
+    sliding = true;
+    if (norm2(displacement) != 0.0) {
+      const double scale = force_limit / math::sqrt(magnitude2);
+      if (advance_history)
+        displacement = (-1.0 / k_t) * (scale * tangential_force + damping_tangential * tangential_velocity);
+      tangential_force = scale * tangential_force;
+    } else {
+      tangential_force = Vec3{{0.0, 0.0, 0.0}};
+    }
+  }
+
+  ContactResult r;
+  r.force_on_i = normal_force * n + tangential_force;
+  // Torques about each centre from the tangential force at the contact point (lever arm r − δ/2).
+  const Vec3 moment = cross(n, tangential_force);
+  r.torque_on_i = -(c.radius_i - 0.5 * c.overlap) * moment;
+  r.torque_on_j = -(c.radius_j - 0.5 * c.overlap) * moment;
+  r.sliding = sliding;
+  return r;
+}
+
+}  // namespace polydem::physics

@@ -1,0 +1,209 @@
+// Contact history across neighbor-list rebuilds and particle reordering, and determinism of
+// whole runs. A rebuild that dropped, scrambled or mis-signed a tangential spring fails here.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <numeric>
+#include <random>
+
+#include "app/contact_module.hpp"
+#include "contact_test_rig.hpp"
+#include "neighbor/neighbor_search.hpp"
+#include "packing_fixture.hpp"
+
+using namespace polydem;
+using namespace polydem::testing;
+
+namespace {
+
+//! A distinct value per unordered pair, antisymmetric in (i, j) as the tangential displacement
+//! of i relative to j is.
+Vec3 pair_value(GlobalId a, GlobalId b) {
+  const GlobalId lo = std::min(a, b), hi = std::max(a, b);
+  std::mt19937_64 rng(static_cast<std::uint64_t>(lo) * 1000003ULL + static_cast<std::uint64_t>(hi));
+  std::uniform_real_distribution<double> u(-1e-6, 1e-6);
+  const Vec3 v{{u(rng), u(rng), u(rng)}};
+  return a < b ? v : -1.0 * v;
+}
+
+struct ListOnHost {
+  std::vector<int> offsets, neighbors;
+};
+ListOnHost to_host(const neighbor::NeighborList& list) {
+  ListOnHost h;
+  auto o = Kokkos::create_mirror_view_and_copy(HostSpace(), list.offsets);
+  auto n = Kokkos::create_mirror_view_and_copy(HostSpace(), list.neighbors);
+  h.offsets.assign(o.data(), o.data() + o.extent(0));
+  h.neighbors.assign(n.data(), n.data() + n.extent(0));
+  return h;
+}
+
+}  // namespace
+
+TEST(ContactHistory, FollowsEveryPairThroughReorderAndRebuildWithAnotherSearch) {
+  app::GeneratedSample g = dense_packing("log-linear", 5.0, 800, 0.5, 21);
+  Particles particles;
+  particles.copy_from_host(g.particles);
+  const double skin = 0.1e-3 / 5.0;
+
+  // First list: brute force, input order. Give every slot its pair's value.
+  auto brute = neighbor::make_neighbor_search("brute", 0);
+  neighbor::NeighborList first;
+  brute->build(particles, g.box, skin, first);
+  physics::ContactForces forces(paper_material(0.5, 0.3));
+  forces.adopt_list(first, Kokkos::View<int*, MemSpace>());
+  const ListOnHost l1 = to_host(first);
+  auto history = Kokkos::create_mirror_view(forces.tangential_history());
+  const std::vector<GlobalId>& id1 = g.particles.id;
+  for (int i = 0; i + 1 < static_cast<int>(l1.offsets.size()); ++i)
+    for (int s = l1.offsets[i]; s < l1.offsets[i + 1]; ++s) {
+      const Vec3 v = pair_value(id1[i], id1[l1.neighbors[s]]);
+      for (int d = 0; d < 3; ++d) history(s, d) = v[d];
+    }
+  Kokkos::deep_copy(forces.tangential_history(), history);
+  ASSERT_GT(first.pairs(), 1000);
+
+  // Shuffle the particles, then rebuild with the multi-level search and a larger skin, so that
+  // the pair orientation changes for many pairs and new pairs appear.
+  std::vector<int> perm(particles.size());
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), std::mt19937(5));
+  Kokkos::View<int*, MemSpace> order("order", perm.size());
+  auto order_host = Kokkos::create_mirror_view(order);
+  for (std::size_t k = 0; k < perm.size(); ++k) order_host(k) = perm[k];
+  Kokkos::deep_copy(order, order_host);
+  permute(particles, order);
+  auto multi = neighbor::make_neighbor_search("multi", 2);
+  neighbor::NeighborList second;
+  multi->build(particles, g.box, 2.0 * skin, second);
+  forces.adopt_list(second, order);
+
+  const ListOnHost l2 = to_host(second);
+  const HostParticles p2 = particles.copy_to_host();
+  std::map<std::pair<GlobalId, GlobalId>, bool> in_first;
+  for (int i = 0; i + 1 < static_cast<int>(l1.offsets.size()); ++i)
+    for (int s = l1.offsets[i]; s < l1.offsets[i + 1]; ++s) {
+      const GlobalId a = id1[i], b = id1[l1.neighbors[s]];
+      in_first[{std::min(a, b), std::max(a, b)}] = true;
+    }
+  const auto h2 = Kokkos::create_mirror_view_and_copy(HostSpace(), forces.tangential_history());
+  int carried = 0, fresh = 0, flipped = 0;
+  for (int i = 0; i + 1 < static_cast<int>(l2.offsets.size()); ++i)
+    for (int s = l2.offsets[i]; s < l2.offsets[i + 1]; ++s) {
+      const GlobalId a = p2.id[i], b = p2.id[l2.neighbors[s]];
+      const bool old = in_first.count({std::min(a, b), std::max(a, b)}) > 0;
+      const Vec3 expected = old ? pair_value(a, b) : Vec3{{0.0, 0.0, 0.0}};
+      for (int d = 0; d < 3; ++d) ASSERT_EQ(h2(s, d), expected[d]) << "pair " << a << "-" << b;
+      carried += old;
+      fresh += !old;
+      flipped += old && a > b;
+    }
+  EXPECT_EQ(carried, first.pairs());  // every old pair is still there, with its own spring
+  EXPECT_GT(fresh, 0);
+  EXPECT_GT(flipped, 100);            // and the orientation flip was exercised
+}
+
+namespace {
+//! A granular gas (non-touching cloud at solid fraction 0.3, fast random velocities and spins)
+//! under a box shear, run through the real contact module: search, rebuilds, locality sort,
+//! history transfer. Frictional collisions make and break contacts throughout. Returns the final
+//! state in id order.
+HostParticles run_gas(const std::string& method, int levels, int steps) {
+  app::SampleConfig sample;
+  sample.psd = "log-linear";
+  sample.size_ratio = 5.0;
+  sample.d_max = 1e-3;
+  sample.particles = 1000;
+  sample.seed = 8;
+  sample.solid_fraction = 0.3;
+  app::GeneratedSample g = app::generate_random_cloud(sample, 2650.0);
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (std::size_t i = 0; i < g.particles.size(); ++i) {
+    g.particles.velocity[i] = Vec3{{5.0 * n01(rng), 5.0 * n01(rng), 5.0 * n01(rng)}};
+    g.particles.angular_velocity[i] = Vec3{{2e3 * n01(rng), 2e3 * n01(rng), 2e3 * n01(rng)}};
+  }
+  app::SimulationState s;
+  s.box = g.box;
+  s.box.strain_rate = Vec3{{-20.0, 10.0, 10.0}};  // shear: the affine term of the contacts too
+  s.timestep = 5e-9;
+  s.particles.copy_from_host(g.particles);
+  app::Simulation sim(std::move(s), IntegratorSettings{});
+  app::ContactSettings settings;
+  settings.method = method;
+  settings.levels = levels;
+  settings.skin = 0.02e-3;
+  settings.max_overlap_ratio = 1.0;
+  auto contacts = std::make_shared<app::ContactModule>(settings, paper_material(0.5, 0.3));
+  sim.add_module(contacts);
+  sim.setup();
+  sim.run(steps);
+  EXPECT_GT(contacts->rebuilds(), 3) << "the run must exercise rebuilds";
+  int touching = 0;
+  const auto counts = Kokkos::create_mirror_view_and_copy(
+      HostSpace(), contacts->forces().contact_counts(sim.state().particles, sim.state().box));
+  for (std::size_t i = 0; i < counts.extent(0); ++i) touching += counts(i) > 0;
+  EXPECT_GT(touching, 20) << "the run must have contacts at the end";
+  HostParticles p = sim.state().particles.copy_to_host();
+  std::vector<std::size_t> by_id(p.size());
+  std::iota(by_id.begin(), by_id.end(), 0);
+  std::sort(by_id.begin(), by_id.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+  HostParticles sorted;
+  sorted.resize(p.size());
+  for (std::size_t k = 0; k < by_id.size(); ++k) {
+    sorted.id[k] = p.id[by_id[k]];
+    sorted.position[k] = p.position[by_id[k]];
+    sorted.velocity[k] = p.velocity[by_id[k]];
+    sorted.angular_velocity[k] = p.angular_velocity[by_id[k]];
+  }
+  return sorted;
+}
+}  // namespace
+
+TEST(ContactHistory, SameInputSameThreadsSameTrajectoryBitwise) {
+  const HostParticles a = run_gas("multi", 2, 1500);
+  const HostParticles b = run_gas("multi", 2, 1500);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (int d = 0; d < 3; ++d) {
+      ASSERT_EQ(a.position[i][d], b.position[i][d]) << i;
+      ASSERT_EQ(a.angular_velocity[i][d], b.angular_velocity[i][d]) << i;
+    }
+}
+
+TEST(ContactHistory, MultiAndBrutePathsAgreeThroughRebuilds) {
+  // Different searches give different list orders and orientations; with history carried
+  // correctly only summation order differs. A dropped history would change velocities at O(1).
+  const HostParticles a = run_gas("multi", 2, 1500);
+  const HostParticles b = run_gas("brute", 0, 1500);
+  double worst = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    scale = std::max(scale, std::sqrt(norm2(a.angular_velocity[i])));
+    worst = std::max(worst, std::sqrt(norm2(a.angular_velocity[i] - b.angular_velocity[i])));
+  }
+  EXPECT_LT(worst, 1e-9 * scale);
+}
+
+TEST(ContactSafety, NonFiniteStateStopsTheRunNamingTheParticle) {
+  app::GeneratedSample g = dense_packing("linear", 2.0, 200, 0.3, 4);
+  g.particles.velocity[17][1] = std::nan("");
+  app::SimulationState s;
+  s.box = g.box;
+  s.timestep = 1e-9;
+  s.step = 42;
+  s.particles.copy_from_host(g.particles);
+  app::ContactSettings settings;
+  settings.method = "bin";
+  settings.skin = 1e-5;
+  settings.max_overlap_ratio = 1.0;
+  app::ContactModule contacts(settings, paper_material(0.5, 0.3));
+  contacts.setup(s);
+  try {
+    contacts.check_safety(s);
+    FAIL() << "no stop";
+  } catch (const app::SafetyStop& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("step 42"), std::string::npos) << what;
+    EXPECT_NE(what.find("particle id " + std::to_string(g.particles.id[17])), std::string::npos) << what;
+  }
+}
