@@ -34,6 +34,13 @@ find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus 3 CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+# FindHDF5 probes its C bindings with the C compiler; HDF5_PREFER_PARALLEL picks h5pcc (MPI-IO).
+enable_language(C)
+set(HDF5_PREFER_PARALLEL TRUE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+if(NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "polydem needs parallel HDF5 (Debian: libhdf5-openmpi-dev); found a serial one")
+endif()
 
 # ---------------------------------------------------------------------------------------------
 # libpolydem: everything but main(); the executable, the tests and the benchmarks link it.
@@ -43,6 +50,7 @@ add_library(polydem_lib
   src/core/integrator.cpp
   src/physics/contact_forces.cpp
   src/physics/restitution.cpp
+  src/physics/contact_statistics.cpp
   src/app/input_reader.cpp
   src/app/config.cpp
   src/app/lammps_data.cpp
@@ -54,6 +62,13 @@ add_library(polydem_lib
   src/app/atomic_file.cpp
   src/app/contact_module.cpp
   src/app/dump_output.cpp
+  src/app/hdf5_io.cpp
+  src/app/hdf5_snapshot.cpp
+  src/app/checkpoint.cpp
+  src/app/signals.cpp
+  src/app/diagnostics.cpp
+  src/app/stress_servo_module.cpp
+  src/app/triaxial_module.cpp
   src/neighbor/size_levels.cpp
   src/neighbor/cell_grid.cpp
   src/neighbor/stencil.cpp
@@ -66,6 +81,7 @@ set_target_properties(polydem_lib PROPERTIES OUTPUT_NAME polydem)
 target_include_directories(polydem_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(polydem_lib PUBLIC Kokkos::kokkos MPI::MPI_CXX Eigen3::Eigen
                                          tomlplusplus::tomlplusplus CLI11::CLI11)
+target_link_libraries(polydem_lib PRIVATE HDF5::HDF5)  # parallel HDF5 (MPI-IO), snapshots and checkpoints
 # A generated header, not a -D string: nvcc_wrapper mangles quoted definitions.
 configure_file(src/app/version.hpp.in ${CMAKE_BINARY_DIR}/generated/app/version.hpp @ONLY)
 target_include_directories(polydem_lib PUBLIC ${CMAKE_BINARY_DIR}/generated)

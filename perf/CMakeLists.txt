@@ -2,3 +2,7 @@
 add_executable(neighbor_bench neighbor_bench.cpp)
 target_link_libraries(neighbor_bench PRIVATE polydem_lib)
 set_target_properties(neighbor_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/perf)
+
+add_executable(force_bench force_bench.cpp)
+target_link_libraries(force_bench PRIVATE polydem_lib)
+set_target_properties(force_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/perf)

@@ -51,12 +51,12 @@ grep '^# data ' "$out/polydem.txt" | while read -r _ _ file _ d_min _ skin _ phi
       echo "pair_coeff * * hertz/material 6.96e10 0.5 0.2 tangential mindlin NULL 1.0 0.3 damping tsuji"
       case $variant in
         bin) echo "neighbor $skin bin"
-             echo "neigh_modify every 1 delay 0 check no" ;;
+             echo "neigh_modify every 1 delay 0 check no one 50000 page 1000000" ;;
         multi*) k=${variant#multi}
              # k log-spaced collections by diameter between d_min and d_max (upper bounds).
              bounds=$(python3 -c "import sys; a,b,k=float(sys.argv[1]),float(sys.argv[2]),int(sys.argv[3]); print(' '.join('%.9g'%(a*(b/a)**((i+1)/k)*(1.0001 if i==k-1 else 1)) for i in range(k)))" "$d_min" "$d_max" "$k")
              echo "neighbor $skin multi"
-             echo "neigh_modify every 1 delay 0 check no collection/interval $k $bounds"
+             echo "neigh_modify every 1 delay 0 check no one 50000 page 1000000 collection/interval $k $bounds"
              echo "comm_modify mode multi reduce/multi" ;;
       esac
       echo "timestep 1e-12"

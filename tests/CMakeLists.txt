@@ -36,9 +36,38 @@ polydem_test(test_lammps_data)
 polydem_test(test_sample)
 polydem_test(test_contact_physics)
 polydem_test(test_contact_history)
+polydem_test(test_diagnostics)
+polydem_test(test_triaxial)
 polydem_test(test_neighbor)
 polydem_test(test_lammps_peer)
 polydem_mpi_test(test_mpi_sample 2)
+
+# Snapshots and checkpoints: the tests read the files back with the HDF5 C API themselves.
+polydem_test(test_snapshot)
+polydem_test(test_checkpoint)
+polydem_mpi_test(test_mpi_snapshot 2)
+foreach(t test_snapshot test_checkpoint test_mpi_snapshot)
+  target_link_libraries(${t} PRIVATE HDF5::HDF5)
+endforeach()
+
+# The Python checks use Debian's interpreter, where apt puts python3-h5py and python3-matplotlib
+# (a python3 earlier on PATH, e.g. pyenv's, does not see them). Exit 77 = skipped.
+find_program(POLYDEM_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT POLYDEM_SYSTEM_PYTHON)
+  find_program(POLYDEM_SYSTEM_PYTHON python3)
+endif()
+set(POLYDEM_SNAPSHOT_FIXTURE_DIR ${CMAKE_CURRENT_BINARY_DIR}/snapshot_series)
+add_test(NAME snapshot_series_fixture
+         COMMAND test_snapshot --gtest_filter=Snapshot.SeriesForExternalReaders)
+set_tests_properties(snapshot_series_fixture PROPERTIES FIXTURES_SETUP snapshot_series
+                     ENVIRONMENT "${POLYDEM_TEST_ENV};POLYDEM_SNAPSHOT_DIR=${POLYDEM_SNAPSHOT_FIXTURE_DIR}")
+add_test(NAME snapshot_h5py_xdmf
+         COMMAND ${POLYDEM_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_snapshot.py ${POLYDEM_SNAPSHOT_FIXTURE_DIR})
+set_tests_properties(snapshot_h5py_xdmf PROPERTIES FIXTURES_REQUIRED snapshot_series SKIP_RETURN_CODE 77)
+add_test(NAME plot_script
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_plot.sh $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/plot_run ${POLYDEM_SYSTEM_PYTHON})
+set_tests_properties(plot_script PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" SKIP_RETURN_CODE 77)
 
 add_test(NAME determinism_two_threads
          COMMAND test_contact_history --gtest_filter=ContactHistory.SameInputSameThreadsSameTrajectoryBitwise)

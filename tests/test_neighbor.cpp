@@ -231,14 +231,23 @@ TEST(NeighborSearch, LevelsAreLogSpacedAndReported) {
   EXPECT_NE(table.str().find("dense"), std::string::npos) << table.str();
 }
 
-TEST(NeighborSearch, AutomaticLevelCountTimesCandidates) {
+TEST(NeighborSearch, AutomaticLevelCountIsDeterministicAndCostBased) {
   const Config cfg = make_config({"log-linear", 20.0, true}, 2000, 8);
   Particles particles;
   particles.copy_from_host(cfg.host);
   MultiLevelSearch search(LevelSpec{}, "multi");
   NeighborList list;
   search.build(particles, cfg.box, cfg.skin, list);
-  EXPECT_GE(search.automatic_timings().size(), 2u);
+  const auto timings = search.automatic_costs();
+  ASSERT_GE(timings.size(), 2u);
+  // The descent from the most levels tries at least the two largest counts, and records them.
+  EXPECT_GT(timings[timings.size() - 1], 0.0);
+  EXPECT_GT(timings[timings.size() - 2], 0.0);
+  // The same input gives the same choice: a fresh search on the same particles agrees exactly.
+  MultiLevelSearch again(LevelSpec{}, "multi");
+  NeighborList list2;
+  again.build(particles, cfg.box, cfg.skin, list2);
+  EXPECT_EQ(again.automatic_costs(), timings);
   EXPECT_GE(search.stats().levels, 1);
   EXPECT_LE(search.stats().levels, MultiLevelSearch::kAutoMaxLevels);
   const int chosen = search.stats().levels;

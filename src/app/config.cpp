@@ -42,16 +42,45 @@ void read_sample(TableReader t, SampleConfig& s) {
 void read_neighbor(TableReader t, NeighborConfig& n) {
   n.method = t.choice("method", {"multi", "bin", "brute"}, n.method);
   n.levels = static_cast<int>(t.integer("levels", IntRange{0, 16}, n.levels));
+  if (t.has("level_diameters")) {
+    n.level_diameters = t.real_list("level_diameters", RealRange::open(0.0, 1e3), "m");
+    if (!std::is_sorted(n.level_diameters.begin(), n.level_diameters.end()) || n.level_diameters.size() > 15)
+      throw InputError(t.where("level_diameters") + ": [neighbor] level_diameters must be ascending, at most 15 values");
+  } else {
+    t.declare("level_diameters");
+  }
   n.skin = t.real("skin", RealRange{0.0, 10.0, false, true}, n.skin);
   t.finish();
 }
 
 StageConfig read_stage(TableReader t) {
   StageConfig s;
-  s.type = t.choice("type", {"run"});
-  s.steps = t.integer("steps", IntRange{0, INT64_MAX / 2});
+  s.type = t.choice("type", {"run", "isotropic", "equilibrate", "triaxial"});
   s.friction = t.optional_real("friction", RealRange::closed(0.0, 10.0));
-  s.strain_rate = t.vec3("strain_rate", RealRange::closed(-1e6, 1e6), s.strain_rate, "1/s");
+  if (s.type == "run") {
+    s.steps = t.integer("steps", IntRange{0, INT64_MAX / 2});
+    s.strain_rate = t.vec3("strain_rate", RealRange::closed(-1e6, 1e6), s.strain_rate, "1/s");
+  } else if (s.type == "triaxial") {
+    s.steps = t.integer("max_steps", IntRange{1, INT64_MAX / 2});
+    s.pressure = t.real("pressure", RealRange::open(0.0, 1e10), "Pa");
+    s.inertial_number = t.real("inertial_number", RealRange::open(0.0, 10.0));
+    s.diameter = t.choice("diameter", {"dmax", "d50", "dbar"}, s.diameter);
+    s.lateral = t.choice("lateral", {"constant_p", "constant_lateral", "constant_volume"}, s.lateral);
+    s.lateral_stress = t.real("lateral_stress", RealRange::open(0.0, 1e10), s.pressure, "Pa");
+    s.axial_strain = t.real("axial_strain", RealRange{0.0, 1.0, false, true}, s.axial_strain);
+    s.wall_time = t.real("wall_time", RealRange::closed(0.0, 1e9), s.wall_time, "s");
+    // The lateral servo must follow the shear: a tighter time constant than for compression
+    // (measured: 1 wave crossing holds p within 1 % rms at I = 5e-3, 5 crossings give 8 %).
+    s.relaxation = t.real("relaxation", RealRange::closed(0.2, 1e4), 1.0);
+  } else {
+    s.steps = t.integer("max_steps", IntRange{1, INT64_MAX / 2});
+    s.pressure = t.real("pressure", RealRange::open(0.0, 1e10), "Pa");
+    s.tolerance = t.real("tolerance", RealRange::open(0.0, 1.0), s.tolerance);
+    s.unbalanced_force = t.real("unbalanced_force", RealRange::open(0.0, 1.0), s.unbalanced_force);
+    s.kinetic_energy = t.real("kinetic_energy", RealRange::open(0.0, 1.0), s.kinetic_energy);
+    s.max_inertial_number = t.real("max_inertial_number", RealRange{0.0, 1.0, false, true}, s.max_inertial_number);
+    s.relaxation = t.real("relaxation", RealRange::closed(0.5, 1e4), s.relaxation);
+  }
   t.finish();
   return s;
 }
@@ -61,6 +90,7 @@ void read_output(TableReader t, OutputConfig& o) {
   if (o.directory.empty()) throw InputError(t.where("directory") + ": [output] directory must not be empty");
   o.thermo_interval = t.integer("thermo", IntRange{1, INT64_MAX / 2}, o.thermo_interval);
   o.dump_interval = t.integer("dump", IntRange{0, INT64_MAX / 2}, o.dump_interval);
+  o.kinetic_stress = t.boolean("kinetic_stress", o.kinetic_stress);
   if (t.has("dump_fields")) o.dump_fields = t.choice_list("dump_fields", dump_field_names());
   else t.declare("dump_fields");
   t.finish();

@@ -34,20 +34,39 @@ struct SampleConfig {
 struct NeighborConfig {
   std::string method = "multi";  //!< multi | bin | brute
   int levels = 0;                //!< 0 = automatic
+  std::vector<double> level_diameters;  //!< explicit level boundaries (m), ascending
   double skin = 0.1;             //!< Verlet skin as a fraction of d_min
 };
 
+//! One [[stage]]: "run" (plain integration, optionally at a constant box strain rate),
+//! "isotropic" (stress servo to a target mean stress, ends at equilibrium) or "equilibrate"
+//! (the same servo holding the stress, typically after a friction change) or "triaxial"
+//! (axial compression at a rate set by an inertial number, lateral stress servo).
 struct StageConfig {
   std::string type = "run";
-  std::int64_t steps = 0;
+  std::int64_t steps = 0;          //!< run: steps; servo stages: the most steps allowed
   std::optional<double> friction;  //!< μ from this stage on
-  std::array<double, 3> strain_rate{{0.0, 0.0, 0.0}};  //!< constant box strain rate (1/s), + = extension
+  std::array<double, 3> strain_rate{{0.0, 0.0, 0.0}};  //!< run: constant box strain rate (1/s), + = extension
+  double pressure = 1e5;              //!< servo stages: target mean stress p' (Pa)
+  double tolerance = 0.01;            //!< |p − p_target| / p_target at equilibrium
+  double unbalanced_force = 0.01;     //!< mean |F_net| / mean contact force at equilibrium
+  double kinetic_energy = 1e-4;       //!< E_kin / (p_target V) at equilibrium
+  double max_inertial_number = 0.01;  //!< servo strain-rate cap, as I = ε̇ d_max sqrt(ρ/p_target)
+  double relaxation = 5.0;            //!< servo time constant in stress-wave crossing times
+  // triaxial
+  double inertial_number = 1e-3;      //!< sets ε̇1 = I sqrt(ρ/p)/d
+  std::string diameter = "dmax";      //!< d in I: dmax | d50 | dbar
+  std::string lateral = "constant_p"; //!< constant_p | constant_lateral | constant_volume
+  double lateral_stress = 1e5;        //!< σ3 for constant_lateral (Pa)
+  double axial_strain = 0.02;         //!< stop at this ε1
+  double wall_time = 0.0;             //!< stop after this many wall-clock seconds (0: none)
 };
 
 struct OutputConfig {
   std::string directory = "out";
   std::int64_t thermo_interval = 100;
   std::int64_t dump_interval = 0;    //!< 0: no per-particle dump
+  bool kinetic_stress = false;       //!< add Σ m v ⊗ v / V to the contact stress
   std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",
                                        "contacts"};
 };

@@ -7,7 +7,9 @@
 namespace polydem::app {
 
 ContactModule::ContactModule(const ContactSettings& settings, const physics::HertzMindlinParams& params)
-    : settings_(settings), search_(neighbor::make_neighbor_search(settings.method, settings.levels)),
+    : settings_(settings),
+      search_(neighbor::make_neighbor_search(settings.method,
+                                             neighbor::LevelSpec{settings.levels, settings.level_diameters})),
       forces_(params) {}
 
 void ContactModule::rebuild(SimulationState& state) {
@@ -25,6 +27,13 @@ void ContactModule::rebuild(SimulationState& state) {
     search_->print_levels(std::cout);
     std::cout.flush();
   }
+  built_ = true;
+}
+
+void ContactModule::restore(const neighbor::NeighborList& list, const physics::SlotVectorView& history,
+                            const neighbor::RebuildReference& reference) {
+  forces_.restore(list, history);
+  criterion_.restore(reference);
   built_ = true;
 }
 

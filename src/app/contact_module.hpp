@@ -5,6 +5,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "app/simulation.hpp"
 #include "neighbor/neighbor_search.hpp"
@@ -21,6 +22,7 @@ struct SafetyStop : std::runtime_error {
 struct ContactSettings {
   std::string method = "multi";   //!< neighbor search: multi | bin | brute
   int levels = 0;                 //!< 0: automatic
+  std::vector<double> level_diameters;  //!< explicit level boundaries (m); overrides `levels`
   double skin = 0.0;              //!< Verlet skin (m)
   double max_overlap_ratio = 0.05;  //!< stop when δ / min(r_i, r_j) exceeds this
   std::int64_t check_interval = 100;  //!< steps between safety checks
@@ -41,6 +43,16 @@ class ContactModule : public StepModule {
   const physics::ContactForces& forces() const { return forces_; }
   neighbor::NeighborSearch& search() { return *search_; }
   long long rebuilds() const { return criterion_.builds(); }
+  const neighbor::RebuildCriterion& criterion() const { return criterion_; }
+  const ContactSettings& settings() const { return settings_; }
+  //! Size levels of the last neighbor build (the automatic choice, once made), so that a restart
+  //! can ask for the same count and rebuild the same lists.
+  int levels_in_use() const { return settings_.levels > 0 ? settings_.levels : search_->stats().levels; }
+  //! Continue from saved contact state (restart): the neighbor list in the current particle
+  //! order, its tangential history and the rebuild reference. The next pre_force decides on a
+  //! rebuild exactly as the saved run would have, and setup() builds nothing.
+  void restore(const neighbor::NeighborList& list, const physics::SlotVectorView& history,
+               const neighbor::RebuildReference& reference);
   //! Runs the safety check now; throws SafetyStop naming the particles and the step.
   void check_safety(const SimulationState& state) const;
 

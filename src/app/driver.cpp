@@ -6,7 +6,10 @@
 #include <stdexcept>
 
 #include "app/contact_module.hpp"
+#include "app/diagnostics.hpp"
 #include "app/dump_output.hpp"
+#include "app/stress_servo_module.hpp"
+#include "app/triaxial_module.hpp"
 #include "app/lammps_data.hpp"
 #include "app/sample.hpp"
 #include "app/simulation.hpp"
@@ -55,15 +58,6 @@ double choose_timestep(const RunConfig& config, const HostParticles& p) {
   return *config.timestep;
 }
 
-double solid_volume(const Particles& p) {
-  auto radius = p.radius;
-  double volume = 0.0;
-  Kokkos::parallel_reduce(
-      "polydem::solid_volume", Kokkos::RangePolicy<ExecSpace>(0, p.size()),
-      KOKKOS_LAMBDA(const int i, double& v) { v += 4.0 / 3.0 * 3.14159265358979323846 * radius(i) * radius(i) * radius(i); },
-      volume);
-  return volume;
-}
 
 }  // namespace
 
@@ -90,6 +84,7 @@ RunSummary run_simulation(const RunConfig& config) {
   ContactSettings contact;
   contact.method = config.neighbor.method;
   contact.levels = config.neighbor.levels;
+  contact.level_diameters = config.neighbor.level_diameters;
   contact.skin = config.neighbor.skin * d_min;
   contact.max_overlap_ratio = config.max_overlap;
   contact.check_interval = config.check_interval;
@@ -104,6 +99,10 @@ RunSummary run_simulation(const RunConfig& config) {
                                           return contacts->forces().contact_counts(s.particles, s.box);
                                         });
 
+  const SizeStatistics sizes = size_statistics(initial.particles);
+  std::printf("sample: %zu particles, d_min = %.6g m, d50 (by volume) = %.6g m, d_max = %.6g m, "
+              "volume-weighted mean d = %.6g m\n",
+              initial.particles.size(), sizes.d_min, sizes.d50, sizes.d_max, sizes.d_volume_mean);
   const std::string thermo_csv = (out_dir / "thermo.csv").string();
   std::filesystem::remove(thermo_csv);
   RunSummary summary;
@@ -120,21 +119,89 @@ RunSummary run_simulation(const RunConfig& config) {
       }
       simulation.clear_modules();
       simulation.add_module(contacts);
+      std::shared_ptr<IsotropicServo> servo;
+      std::shared_ptr<TriaxialLoading> triaxial;
+      if (stage.type == "triaxial") {
+        TriaxialSettings settings;
+        settings.lateral = stage.lateral;
+        settings.target_pressure = stage.pressure;
+        settings.lateral_stress = stage.lateral_stress;
+        settings.target_axial_strain = stage.axial_strain;
+        settings.wall_seconds = stage.wall_time;
+        settings.relaxation = stage.relaxation;
+        settings.density = config.material.density;
+        // ε̇1 from the inertial number with the chosen diameter; d̄ is measured now, over the
+        // particles with at least 2 contacts.
+        const StrainReference now{simulation.state().box.length, simulation.state().box.volume()};
+        const Diagnostics start = measure(simulation.state(), *contacts, sizes, now, config.material.density, false);
+        const double d = stage.diameter == "dmax" ? sizes.d_max : stage.diameter == "d50" ? sizes.d50 : start.diameter_bar;
+        settings.axial_strain_rate = stage.inertial_number * std::sqrt(stage.pressure / config.material.density) / d;
+        std::printf("  triaxial (%s): I_%s = %g, d = %.6g m, axial strain rate %.6g 1/s, to eps_1 = %g\n",
+                    stage.lateral.c_str(), stage.diameter.c_str(), stage.inertial_number, d,
+                    settings.axial_strain_rate, stage.axial_strain);
+        triaxial = std::make_shared<TriaxialLoading>(settings, contacts);
+        simulation.add_module(triaxial);
+      } else if (stage.type == "run") {
+        simulation.state().box.strain_rate =
+            Vec3{{stage.strain_rate[0], stage.strain_rate[1], stage.strain_rate[2]}};
+      } else {  // isotropic, equilibrate: the servo drives the box and ends the stage
+        IsotropicServoSettings settings;
+        settings.servo.target_stress = stage.pressure;
+        settings.servo.max_inertial_number = stage.max_inertial_number;
+        settings.servo.relaxation = stage.relaxation;
+        settings.criteria.stress_tolerance = stage.tolerance;
+        settings.criteria.unbalanced_force = stage.unbalanced_force;
+        settings.criteria.kinetic_energy = stage.kinetic_energy;
+        settings.density = config.material.density;
+        settings.sizes = sizes;
+        servo = std::make_shared<IsotropicServo>(settings, contacts);
+        simulation.add_module(servo);
+      }
       if (dump) simulation.add_module(dump);
-      simulation.state().box.strain_rate =
-          Vec3{{stage.strain_rate[0], stage.strain_rate[1], stage.strain_rate[2]}};
+      const StrainReference reference{simulation.state().box.length, simulation.state().box.volume()};
       ThermoColumns columns;
-      columns.names = {"contacts", "max_overlap", "solid_fraction"};
-      columns.values = [contacts](const SimulationState& s) {
-        const physics::ContactCheck c = contacts->forces().check(s.particles, s.box);
-        return std::vector<double>{static_cast<double>(c.contacts), c.max_overlap_ratio,
-                                   solid_volume(s.particles) / s.box.volume()};
+      columns.names = diagnostic_columns();
+      columns.names.insert(columns.names.begin(), "stage");
+      columns.terminal = {"p", "eta", "eps_v", "solid_fraction", "z_mech", "unbalanced_force", "max_overlap"};
+      const double density = config.material.density;
+      const bool kinetic = config.output.kinetic_stress;
+      columns.values = [contacts, sizes, reference, density, kinetic, s](const SimulationState& st) {
+        std::vector<double> v = diagnostic_values(measure(st, *contacts, sizes, reference, density, kinetic));
+        v.insert(v.begin(), static_cast<double>(s + 1));
+        return v;
       };
       simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval, thermo_csv,
                                                            simulation.state().step, stage.steps, true,
                                                            std::move(columns)));
       simulation.setup();
-      summary.steps += simulation.run(stage.steps);
+      const std::int64_t taken = simulation.run(stage.steps);
+      summary.steps += taken;
+      if (triaxial) {
+        const StrainReference ref{simulation.state().box.length, simulation.state().box.volume()};
+        const Diagnostics d = measure(simulation.state(), *contacts, sizes, ref, config.material.density, false);
+        std::printf("  end of shear after %lld steps%s: eps_1 = %.5f, eta = q/p = %.4f, phi = %.4f, Z_mech = %.3f, "
+                    "f_NR = %.3f\n",
+                    static_cast<long long>(taken), triaxial->out_of_time() ? " (wall-time budget)" : "",
+                    triaxial->axial_strain(simulation.state()), d.eta, d.solid_fraction, d.mechanical_coordination,
+                    d.non_rattler_fraction);
+        if (stage.lateral == "constant_p")
+          std::printf("  servo quality after eps_1 = 0.1 %%: |p - p'|/p' rms %.3e, max %.3e\n", triaxial->quality().rms(),
+                      triaxial->quality().max_error);
+        simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
+      }
+      if (servo) {
+        const Diagnostics& d = servo->last_check();
+        if (servo->converged())
+          std::printf("  at equilibrium after %lld steps: p = %.6g Pa, phi = %.4f, Z = %.3f, Z_mech = %.3f, "
+                      "unbalanced force %.2e\n",
+                      static_cast<long long>(taken), d.p, d.solid_fraction, d.coordination,
+                      d.mechanical_coordination, d.unbalanced_force);
+        else
+          std::printf("  WARNING: no equilibrium within max_steps = %lld (last check: p = %.6g Pa, unbalanced "
+                      "force %.2e); going on\n",
+                      static_cast<long long>(stage.steps), d.p, d.unbalanced_force);
+        simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
+      }
     }
   } catch (const SafetyStop&) {
     // The state that failed the check is kept for inspection, then the error goes up.

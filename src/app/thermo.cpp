@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -35,6 +36,10 @@ ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, s
                            std::int64_t stage_steps, bool print, ThermoColumns extra)
     : interval_(interval), first_step_(stage_first_step), stage_steps_(stage_steps), print_(print),
       extra_(std::move(extra)), tty_(print && ::isatty(STDOUT_FILENO)) {
+  for (std::size_t k = 0; k < extra_.names.size(); ++k)
+    if (extra_.terminal.empty() ||
+        std::find(extra_.terminal.begin(), extra_.terminal.end(), extra_.names[k]) != extra_.terminal.end())
+      terminal_.push_back(k);
   if (!csv_path.empty()) {
     const bool fresh = !std::ifstream(csv_path).good();
     csv_.open(csv_path, std::ios::app);
@@ -51,7 +56,7 @@ void ThermoOutput::setup(SimulationState& state) {
   start_ = last_progress_ = std::chrono::steady_clock::now();
   if (print_) {
     std::printf("%12s %14s %14s %14s %14s", "step", "time", "ke_trans", "ke_rot", "volume");
-    for (const auto& name : extra_.names) std::printf(" %14s", name.c_str());
+    for (std::size_t k : terminal_) std::printf(" %14s", extra_.names[k].c_str());
     std::printf("\n");
   }
   if (state.step == first_step_) write(state);
@@ -64,7 +69,7 @@ void ThermoOutput::write(const SimulationState& state) {
     if (tty_) std::printf("\r\033[K");
     std::printf("%12lld %14.6e %14.6e %14.6e %14.6e", static_cast<long long>(state.step), state.time,
                 t.kinetic_translational, t.kinetic_rotational, state.box.volume());
-    for (double v : extra) std::printf(" %14.6g", v);
+    for (std::size_t k : terminal_) std::printf(" %14.6g", extra[k]);
     std::printf("\n");
     std::fflush(stdout);
   }

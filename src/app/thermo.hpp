@@ -22,6 +22,7 @@ ThermoValues compute_thermo(const Particles& particles);
 //! Further thermo columns from other modules (name, value), e.g. contact counts.
 struct ThermoColumns {
   std::vector<std::string> names;
+  std::vector<std::string> terminal;  //!< names also printed to the terminal (empty: all)
   std::function<std::vector<double>(const SimulationState&)> values;
 };
 
@@ -39,6 +40,7 @@ class ThermoOutput : public StepModule {
   std::int64_t interval_, first_step_, stage_steps_;
   bool print_;
   ThermoColumns extra_;
+  std::vector<std::size_t> terminal_;  //!< indices of extra columns printed
   std::ofstream csv_;
   std::chrono::steady_clock::time_point start_, last_progress_;
   bool tty_;

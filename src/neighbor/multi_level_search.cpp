@@ -57,35 +57,32 @@ SizeLevels MultiLevelSearch::levels_for(const Particles& particles, double skin,
   return log_spaced_levels(s_min, s_max, count);
 }
 
-// Times candidate level counts on the configuration at hand and keeps the fastest: the best
-// count depends on the size distribution (the paper found 2 to 3 for continuous PSDs; samples
-// with many fines gain from more). Candidates go from the most levels down: fewer levels only
-// get dearer once they lose (a single level at size ratio 50 costs ~1000x more than four), so
-// the descent stops at the first count more than twice as slow as the best so far.
+// Chooses the level count on the configuration at hand by a deterministic cost model rather
+// than by timing builds: a timed choice can differ between two runs of the same input, and with
+// it the list order, the force summation order and so the trajectory. Cost of a count =
+// candidate pairs examined + kLevelOverhead candidate-equivalents per particle and level (each
+// level adds a stencil walk in a coarser grid for every finer particle: measured at about 7 ns
+// per candidate for multi against 1 ns for bin). The best count depends on the size
+// distribution (the paper found 2 to 3 for continuous PSDs; samples with many fines gain from
+// more). Counts go from the most levels down, stopping once the cost is more than twice the best.
 void MultiLevelSearch::choose_level_count(const Particles& particles, const PeriodicBox& box, double skin,
                                           NeighborList& list) {
+  constexpr double kLevelOverhead = 20.0;
   const auto [r_min, r_max] = radius_range(particles);
   const double ratio = (2.0 * r_max + skin) / (2.0 * r_min + skin);
   // One more level per doubling of the size range, at most kAutoMaxLevels.
   const int candidates = std::max(1, std::min(kAutoMaxLevels, 1 + static_cast<int>(std::log2(ratio))));
-  auto_seconds_.assign(static_cast<std::size_t>(candidates), 0.0);
+  auto_costs_.assign(static_cast<std::size_t>(candidates), 0.0);
   double best = std::numeric_limits<double>::max();
   for (int count = candidates; count >= 1; --count) {
-    const SizeLevels levels = levels_for(particles, skin, count);
-    double fastest = std::numeric_limits<double>::max();
-    for (int repeat = 0; repeat < (candidates > 1 ? 2 : 1) && fastest <= 2.0 * best; ++repeat) {
-      Kokkos::fence();
-      const auto start = std::chrono::steady_clock::now();
-      build_with(levels, particles, box, skin, list);
-      Kokkos::fence();
-      fastest = std::min(fastest, seconds_since(start));
-    }
-    auto_seconds_[static_cast<std::size_t>(count - 1)] = fastest;
-    if (fastest < best) {
-      best = fastest;
+    build_with(levels_for(particles, skin, count), particles, box, skin, list);
+    const double cost = static_cast<double>(stats_.candidates) + kLevelOverhead * particles.size() * count;
+    auto_costs_[static_cast<std::size_t>(count - 1)] = cost;
+    if (cost < best) {
+      best = cost;
       auto_count_ = count;
     }
-    if (fastest > 2.0 * best) break;
+    if (cost > 2.0 * best) break;
   }
 }
 
@@ -169,12 +166,12 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
 
 void MultiLevelSearch::print_levels(std::ostream& out) const {
   out << "neighbor search '" << method_ << "': " << levels_.count() << " level(s)";
-  if (!auto_seconds_.empty()) {
-    out << ", chosen automatically from build times";
+  if (!auto_costs_.empty()) {
+    out << ", chosen automatically by cost (candidates + per-level overhead)";
     char cell[64];
-    for (std::size_t c = 0; c < auto_seconds_.size(); ++c) {
-      if (auto_seconds_[c] == 0.0) continue;  // not tried: the descent stopped above it
-      std::snprintf(cell, sizeof cell, " %zu:%.3g s", c + 1, auto_seconds_[c]);
+    for (std::size_t c = 0; c < auto_costs_.size(); ++c) {
+      if (auto_costs_[c] == 0.0) continue;  // not tried: the descent stopped above it
+      std::snprintf(cell, sizeof cell, " %zu:%.3g", c + 1, auto_costs_[c]);
       out << cell;
     }
   }

@@ -29,9 +29,9 @@ class MultiLevelSearch final : public NeighborSearch {
 
   //! Most level counts the automatic choice tries.
   static constexpr int kAutoMaxLevels = 6;
-  //! Build time (s) of each candidate count 1, 2, ... once the automatic choice has run (0 for
+  //! Model cost of each candidate count 1, 2, ... once the automatic choice has run (0 for
   //! counts it did not need to try).
-  const std::vector<double>& automatic_timings() const { return auto_seconds_; }
+  const std::vector<double>& automatic_costs() const { return auto_costs_; }
 
  private:
   SizeLevels levels_for(const Particles& particles, double skin, int count) const;
@@ -42,7 +42,7 @@ class MultiLevelSearch final : public NeighborSearch {
   LevelSpec spec_;
   std::string method_;
   int auto_count_ = 0;               //!< level count chosen automatically (0: not yet)
-  std::vector<double> auto_seconds_;  //!< build time of each candidate count 1, 2, ...
+  std::vector<double> auto_costs_;   //!< model cost of each candidate count 1, 2, ...
   SizeLevels levels_;
   LevelGrids grids_;
   CellBins bins_;

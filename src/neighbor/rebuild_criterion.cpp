@@ -18,6 +18,16 @@ void RebuildCriterion::record_build(const Particles& particles, const PeriodicBo
   builds_ += 1;
 }
 
+void RebuildCriterion::restore(const RebuildReference& saved) {
+  reference_position_ = VectorView(Kokkos::ViewAllocateWithoutInitializing("neighbor::reference_position"),
+                                   saved.position.extent(0));
+  Kokkos::deep_copy(reference_position_, saved.position);
+  reference_box_ = saved.box;
+  skin_ = saved.skin;
+  max_cutoff_ = saved.max_cutoff;
+  builds_ = saved.builds;
+}
+
 RebuildCheck RebuildCriterion::check(const Particles& particles, const PeriodicBox& box) const {
   RebuildCheck result;
   const int n = particles.size();

@@ -22,6 +22,15 @@ struct RebuildCheck {
   bool rebuild = true;            //!< 2 max_displacement + strain_closure > skin
 };
 
+//! The state recorded at the last build, everything check() uses (for checkpoints).
+struct RebuildReference {
+  VectorView position;        //!< positions right after the build (current particle order)
+  PeriodicBox box;            //!< the box at the build
+  double skin = 0.0;          //!< skin of the list (m)
+  double max_cutoff = 0.0;    //!< 2 r_max + skin at the build
+  long long builds = 0;       //!< builds so far
+};
+
 class RebuildCriterion {
  public:
   //! Stores the reference state right after a build (after any permutation of the particles).
@@ -33,6 +42,13 @@ class RebuildCriterion {
     return check(particles, box).rebuild;
   }
   long long builds() const { return builds_; }  //!< record_build calls (the rebuild count)
+
+  //! What was recorded at the last build (the position View is shared, not copied).
+  RebuildReference reference() const {
+    return RebuildReference{reference_position_, reference_box_, skin_, max_cutoff_, builds_};
+  }
+  //! Continue from a saved reference (restart): check() then answers as it did when it was saved.
+  void restore(const RebuildReference& saved);
 
  private:
   VectorView reference_position_;

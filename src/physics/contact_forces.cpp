@@ -1,5 +1,8 @@
 #include "physics/contact_forces.hpp"
 
+#include <stdexcept>
+#include <string>
+
 namespace polydem::physics {
 
 namespace {
@@ -255,6 +258,83 @@ Kokkos::View<int*, MemSpace> ContactForces::contact_counts(const Particles& p, c
         counts(i) = n;
       });
   return counts;
+}
+
+}  // namespace polydem::physics
+
+namespace polydem::physics {
+
+ContactRecords ContactForces::contact_records(const Particles& p, const PeriodicBox& box) const {
+  const HertzMindlinParams params = params_;
+  const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
+  const SlotVectorView history = history_;
+  const Particles particles = p;
+  const int rows = list_.count;
+
+  // Count the contacts of each row, scan to offsets, then fill each row's range in slot order:
+  // the order is fixed whatever the thread schedule.
+  IndexView start("contact_record_start", rows + 1);
+  Kokkos::parallel_for(
+      "polydem::contact_record_count", Kokkos::RangePolicy<ExecSpace>(0, rows), KOKKOS_LAMBDA(const int i) {
+        int n = 0;
+        ContactKinematics c;
+        for (int s = offsets(i); s < offsets(i + 1); ++s)
+          if (contact_kinematics(particles, box, i, neighbors(s), c)) ++n;
+        start(i) = n;
+      });
+  int m = 0;
+  Kokkos::parallel_scan(
+      "polydem::contact_record_scan", Kokkos::RangePolicy<ExecSpace>(0, rows + 1),
+      KOKKOS_LAMBDA(const int i, int& running, const bool final) {
+        const int n = i < rows ? start(i) : 0;
+        if (final) start(i) = running;
+        running += n;
+      },
+      m);
+  ContactRecords out;
+  out.count = m;
+  out.i = IndexView("contact_i", m);
+  out.j = IndexView("contact_j", m);
+  out.normal_force = SlotVectorView("contact_normal_force", m);
+  out.tangential_force = SlotVectorView("contact_tangential_force", m);
+  out.branch = SlotVectorView("contact_branch", m);
+  out.overlap = Kokkos::View<double*, MemSpace>("contact_overlap", m);
+  const IndexView rec_i = out.i, rec_j = out.j;
+  const SlotVectorView normal_force = out.normal_force, tangential_force = out.tangential_force,
+                       branch = out.branch;
+  const Kokkos::View<double*, MemSpace> overlap = out.overlap;
+  Kokkos::parallel_for(
+      "polydem::contact_record_fill", Kokkos::RangePolicy<ExecSpace>(0, rows), KOKKOS_LAMBDA(const int i) {
+        int k = start(i);
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          const int j = neighbors(s);
+          ContactKinematics c;
+          if (!contact_kinematics(particles, box, i, j, c)) continue;
+          Vec3 displacement = load3(history, s);  // a copy: the history stays as it is
+          const ContactResult r = hertz_mindlin(params, c, displacement, 0.0, false);
+          const Vec3 normal_part = dot(r.force_on_i, c.normal) * c.normal;
+          rec_i(k) = i;
+          rec_j(k) = j;
+          store3(normal_force, k, normal_part);
+          store3(tangential_force, k, r.force_on_i - normal_part);
+          store3(branch, k, c.distance * c.normal);
+          overlap(k) = c.overlap;
+          ++k;
+        }
+      });
+  return out;
+}
+
+void ContactForces::restore(const neighbor::NeighborList& list, const SlotVectorView& history) {
+  if (history.extent(0) != static_cast<std::size_t>(list.pairs()))
+    throw std::runtime_error("ContactForces::restore: " + std::to_string(history.extent(0)) +
+                             " history entries for a list of " + std::to_string(list.pairs()) + " pairs");
+  // Drop the held list first so that adopt_list builds the transposed index without carrying
+  // any history over; then the saved history replaces the zeros it starts with.
+  list_ = neighbor::NeighborList{};
+  history_ = SlotVectorView();
+  adopt_list(list, Kokkos::View<int*, MemSpace>());
+  Kokkos::deep_copy(history_, history);
 }
 
 }  // namespace polydem::physics

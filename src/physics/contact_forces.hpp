@@ -24,6 +24,19 @@ struct ContactCheck {
   GlobalId non_finite_id = -1;
 };
 
+//! The pairs in contact (δ > 0) of the current list with what each contact does, for output and
+//! stress analysis. Contact k is between particle indices i(k) and j(k) (current order); the
+//! forces are those on i (j gets minus them), split into the part along the normal n and the
+//! rest: normal_force = (F·n) n, tangential_force = F − normal_force. branch = minimum image of
+//! x_i − x_j (from j to i, along n), so Σ F ⊗ branch / V is the stress, compression positive.
+//! Order: by row i, then by list slot, the same on every backend and thread count.
+struct ContactRecords {
+  int count = 0;
+  Kokkos::View<int*, MemSpace> i, j;
+  SlotVectorView normal_force, tangential_force, branch;
+  Kokkos::View<double*, MemSpace> overlap;
+};
+
 class ContactForces {
  public:
   explicit ContactForces(const HertzMindlinParams& params) : params_(params) {}
@@ -44,10 +57,22 @@ class ContactForces {
   //! Contacts (δ > 0) per particle.
   Kokkos::View<int*, MemSpace> contact_counts(const Particles& particles, const PeriodicBox& box) const;
 
+  //! The contacts now, with forces from the current positions, velocities and tangential history
+  //! as the set-up force pass sees them (history not advanced, nothing modified). After a step
+  //! the damping part differs at O(dt) from the particles' stored force, which velocity Verlet
+  //! computed from the velocities before the final half kick.
+  ContactRecords contact_records(const Particles& particles, const PeriodicBox& box) const;
+
+  //! Take a list together with its tangential history exactly as saved (restart from a
+  //! checkpoint): no history transfer from the list held before.
+  void restore(const neighbor::NeighborList& list, const SlotVectorView& history);
+
   const neighbor::NeighborList& list() const { return list_; }
   //! Elastic tangential displacement of i relative to j, per list slot.
   const SlotVectorView& tangential_history() const { return history_; }
   SlotVectorView& tangential_history() { return history_; }
+  //! Force on i of each slot's pair from the last compute() (zero where not in contact).
+  const SlotVectorView& slot_force() const { return slot_force_; }
 
  private:
   HertzMindlinParams params_;

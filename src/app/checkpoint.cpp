@@ -1,0 +1,420 @@
+#include "app/checkpoint.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <stdexcept>
+
+#include "app/atomic_file.hpp"
+#include "app/hdf5_io.hpp"
+
+namespace polydem::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+using IndexView = Kokkos::View<int*, MemSpace>;
+
+//! FNV-1a over the bytes of every array, in a fixed order: a file whose data were damaged
+//! after HDF5 accepted it (a flipped bit, a partial copy) is refused instead of run.
+class Checksum {
+ public:
+  template <class T>
+  void add(const std::vector<T>& v) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(v.data());
+    for (std::size_t k = 0; k < v.size() * sizeof(T); ++k) hash_ = (hash_ ^ bytes[k]) * 1099511628211ULL;
+  }
+  std::int64_t value() const {
+    std::int64_t out;
+    std::memcpy(&out, &hash_, sizeof out);
+    return out;
+  }
+
+ private:
+  std::uint64_t hash_ = 1469598103934665603ULL;
+};
+
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out(3 * v.size());
+  for (std::size_t i = 0; i < v.size(); ++i)
+    for (int d = 0; d < 3; ++d) out[3 * i + d] = v[i][d];
+  return out;
+}
+std::vector<Vec3> unflatten(const std::vector<double>& v) {
+  std::vector<Vec3> out(v.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i)
+    for (int d = 0; d < 3; ++d) out[i][d] = v[3 * i + d];
+  return out;
+}
+std::vector<double> to_host_rows(const VectorView& view) {
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
+  std::vector<double> out(3 * host.extent(0));
+  for (std::size_t k = 0; k < host.extent(0); ++k)
+    for (int d = 0; d < 3; ++d) out[3 * k + d] = host(k, d);
+  return out;
+}
+VectorView to_device_rows(const std::vector<double>& rows, const std::string& label) {
+  VectorView view(label, rows.size() / 3);
+  const auto host = Kokkos::create_mirror_view(view);
+  for (std::size_t k = 0; k < host.extent(0); ++k)
+    for (int d = 0; d < 3; ++d) host(k, d) = rows[3 * k + d];
+  Kokkos::deep_copy(view, host);
+  return view;
+}
+std::vector<int> to_host(const IndexView& view) {
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
+  return std::vector<int>(host.data(), host.data() + host.extent(0));
+}
+IndexView to_device(const std::vector<int>& v, const std::string& label) {
+  IndexView view(label, v.size());
+  const auto host = Kokkos::create_mirror_view(view);
+  std::copy(v.begin(), v.end(), host.data());
+  Kokkos::deep_copy(view, host);
+  return view;
+}
+
+std::array<double, 3> array3(const Vec3& v) { return {{v[0], v[1], v[2]}}; }
+Vec3 vec3(const std::array<double, 3>& a) { return Vec3{{a[0], a[1], a[2]}}; }
+
+//! One block of the checkpoint in host memory, in the order the checksum visits them.
+struct HostArrays {
+  std::vector<std::int64_t> id;
+  std::vector<double> position, velocity, angular_velocity, force, torque, radius, mass, inertia;
+  std::vector<int> level, flags;
+  std::vector<int> offsets, neighbors;
+  std::vector<double> history, reference_position;
+
+  std::int64_t checksum() const {
+    Checksum c;
+    c.add(id);
+    for (const auto* v : {&position, &velocity, &angular_velocity, &force, &torque, &radius, &mass, &inertia})
+      c.add(*v);
+    c.add(level);
+    c.add(flags);
+    c.add(offsets);
+    c.add(neighbors);
+    c.add(history);
+    c.add(reference_position);
+    return c.value();
+  }
+};
+
+const std::regex& checkpoint_pattern() {
+  static const std::regex pattern(R"(checkpoint_(\d+)\.h5)");
+  return pattern;
+}
+
+}  // namespace
+
+Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule& contacts, CheckpointExtras extras) {
+  Checkpoint c;
+  c.state = state;
+  c.list = contacts.forces().list();
+  c.tangential_history = contacts.forces().tangential_history();
+  c.rebuild = contacts.criterion().reference();
+  c.friction = contacts.forces().params().friction;
+  c.neighbor_method = contacts.settings().method;
+  c.neighbor_levels = contacts.levels_in_use();
+  c.skin = contacts.settings().skin;
+  c.extras = std::move(extras);
+  return c;
+}
+
+void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
+  const HostParticles p = c.state.particles.copy_to_host();
+  HostArrays a;
+  a.id = p.id;
+  a.position = flatten(p.position);
+  a.velocity = flatten(p.velocity);
+  a.angular_velocity = flatten(p.angular_velocity);
+  a.force = flatten(p.force);
+  a.torque = flatten(p.torque);
+  a.radius = p.radius;
+  a.mass = p.mass;
+  a.inertia = p.inertia;
+  a.level = p.level;
+  a.flags = p.flags;
+  a.offsets = to_host(c.list.offsets);
+  a.neighbors = to_host(c.list.neighbors);
+  a.history = to_host_rows(c.tangential_history);
+  a.reference_position = to_host_rows(c.rebuild.position);
+
+  const std::string temporary = h5::temporary_name(path, MPI_COMM_NULL);
+  try {
+    h5::File f = h5::File::create(temporary, MPI_COMM_NULL);
+    const h5::RowBlock particles{0, static_cast<std::int64_t>(p.size()), static_cast<std::int64_t>(p.size())};
+    const auto block = [](std::size_t rows) {
+      return h5::RowBlock{0, static_cast<std::int64_t>(rows), static_cast<std::int64_t>(rows)};
+    };
+    const hid_t root = f.id();
+    h5::write_attribute(f, root, "format_version", kCheckpointFormatVersion);
+    h5::write_attribute(f, root, "particles", particles.total);
+    h5::write_attribute(f, root, "step", static_cast<std::int64_t>(c.state.step));
+    h5::write_attribute(f, root, "time", c.state.time);
+    h5::write_attribute(f, root, "timestep", c.state.timestep);
+    h5::write_attribute(f, root, "friction", c.friction);
+    h5::write_attribute(f, root, "box_lo", array3(c.state.box.lo));
+    h5::write_attribute(f, root, "box_length", array3(c.state.box.length));
+    h5::write_attribute(f, root, "strain_rate", array3(c.state.box.strain_rate));
+    h5::write_attribute(f, root, "content_checksum", a.checksum());
+    {
+      const h5::Handle g = f.create_group("particles");
+      h5::write_rows(f, g, "id", particles, 1, a.id.data());
+      h5::write_rows(f, g, "position", particles, 3, a.position.data());
+      h5::write_rows(f, g, "velocity", particles, 3, a.velocity.data());
+      h5::write_rows(f, g, "angular_velocity", particles, 3, a.angular_velocity.data());
+      h5::write_rows(f, g, "force", particles, 3, a.force.data());
+      h5::write_rows(f, g, "torque", particles, 3, a.torque.data());
+      h5::write_rows(f, g, "radius", particles, 1, a.radius.data());
+      h5::write_rows(f, g, "mass", particles, 1, a.mass.data());
+      h5::write_rows(f, g, "inertia", particles, 1, a.inertia.data());
+      h5::write_rows(f, g, "level", particles, 1, a.level.data());
+      h5::write_rows(f, g, "flags", particles, 1, a.flags.data());
+    }
+    {
+      const h5::Handle g = f.create_group("neighbor");
+      h5::write_attribute(f, g, "method", c.neighbor_method);
+      h5::write_attribute(f, g, "levels", static_cast<std::int64_t>(c.neighbor_levels));
+      h5::write_attribute(f, g, "skin", c.skin);
+      h5::write_attribute(f, g, "cutoff_skin", c.list.cutoff_skin);
+      h5::write_attribute(f, g, "rows", static_cast<std::int64_t>(c.list.count));
+      h5::write_rows(f, g, "offsets", block(a.offsets.size()), 1, a.offsets.data());
+      h5::write_rows(f, g, "neighbors", block(a.neighbors.size()), 1, a.neighbors.data());
+      h5::write_rows(f, g, "tangential_history", block(a.history.size() / 3), 3, a.history.data());
+    }
+    {
+      const h5::Handle g = f.create_group("rebuild");
+      h5::write_attribute(f, g, "box_lo", array3(c.rebuild.box.lo));
+      h5::write_attribute(f, g, "box_length", array3(c.rebuild.box.length));
+      h5::write_attribute(f, g, "strain_rate", array3(c.rebuild.box.strain_rate));
+      h5::write_attribute(f, g, "skin", c.rebuild.skin);
+      h5::write_attribute(f, g, "max_cutoff", c.rebuild.max_cutoff);
+      h5::write_attribute(f, g, "builds", static_cast<std::int64_t>(c.rebuild.builds));
+      h5::write_rows(f, g, "reference_position", block(a.reference_position.size() / 3), 3,
+                     a.reference_position.data());
+    }
+    {
+      const h5::Handle g = f.create_group("extras");
+      std::vector<std::string> number_keys, string_keys, string_values;
+      std::vector<double> number_values;
+      for (const auto& [k, v] : c.extras.numbers) {
+        number_keys.push_back(k);
+        number_values.push_back(v);
+      }
+      for (const auto& [k, v] : c.extras.strings) {
+        string_keys.push_back(k);
+        string_values.push_back(v);
+      }
+      h5::write_strings(f, g, "number_keys", number_keys);
+      h5::write_rows(f, g, "number_values", block(number_values.size()), 1, number_values.data());
+      h5::write_strings(f, g, "string_keys", string_keys);
+      h5::write_strings(f, g, "string_values", string_values);
+    }
+    f.close();
+    h5::publish(temporary, path, MPI_COMM_NULL);
+  } catch (...) {
+    std::remove(temporary.c_str());
+    throw;
+  }
+}
+
+Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_particles) {
+  const auto fail = [&path](const std::string& what) -> void {
+    throw std::runtime_error("checkpoint '" + path + "': " + what);
+  };
+  try {
+    const h5::File f = h5::File::open_read(path);
+    const hid_t root = f.id();
+    if (!H5Aexists(root, "format_version")) fail("no format_version attribute: not a polydem checkpoint");
+    const std::int64_t version = h5::read_int_attribute(f, root, "format_version");
+    if (version != kCheckpointFormatVersion)
+      fail("format version " + std::to_string(version) + ", this polydem reads version " +
+           std::to_string(kCheckpointFormatVersion));
+    const std::int64_t n = h5::read_int_attribute(f, root, "particles");
+    if (expected_particles >= 0 && n != expected_particles)
+      fail("holds " + std::to_string(n) + " particles, expected " + std::to_string(expected_particles));
+
+    Checkpoint c;
+    HostArrays a;
+    HostParticles p;
+    {
+      const h5::Handle g = f.open_group("particles");
+      a.id = h5::read_int64s(f, g, "id", 1);
+      a.position = h5::read_doubles(f, g, "position", 3);
+      a.velocity = h5::read_doubles(f, g, "velocity", 3);
+      a.angular_velocity = h5::read_doubles(f, g, "angular_velocity", 3);
+      a.force = h5::read_doubles(f, g, "force", 3);
+      a.torque = h5::read_doubles(f, g, "torque", 3);
+      a.radius = h5::read_doubles(f, g, "radius", 1);
+      a.mass = h5::read_doubles(f, g, "mass", 1);
+      a.inertia = h5::read_doubles(f, g, "inertia", 1);
+      a.level = h5::read_ints(f, g, "level", 1);
+      a.flags = h5::read_ints(f, g, "flags", 1);
+      const std::size_t rows = static_cast<std::size_t>(n);
+      for (std::size_t size : {a.id.size(), a.radius.size(), a.mass.size(), a.inertia.size(), a.level.size(),
+                               a.flags.size(), a.position.size() / 3, a.velocity.size() / 3,
+                               a.angular_velocity.size() / 3, a.force.size() / 3, a.torque.size() / 3})
+        if (size != rows)
+          fail("a /particles dataset has " + std::to_string(size) + " rows, the particle count is " +
+               std::to_string(n));
+    }
+    {
+      const h5::Handle g = f.open_group("neighbor");
+      c.neighbor_method = h5::read_string_attribute(f, g, "method");
+      c.neighbor_levels = static_cast<int>(h5::read_int_attribute(f, g, "levels"));
+      c.skin = h5::read_double_attribute(f, g, "skin");
+      c.list.cutoff_skin = h5::read_double_attribute(f, g, "cutoff_skin");
+      c.list.count = static_cast<int>(h5::read_int_attribute(f, g, "rows"));
+      a.offsets = h5::read_ints(f, g, "offsets", 1);
+      a.neighbors = h5::read_ints(f, g, "neighbors", 1);
+      a.history = h5::read_doubles(f, g, "tangential_history", 3);
+      const bool built = c.list.count > 0;
+      if (built && (c.list.count != n || a.offsets.size() != static_cast<std::size_t>(n) + 1 ||
+                    a.offsets.back() != static_cast<int>(a.neighbors.size())))
+        fail("the neighbor list does not match the particle count");
+      if (a.history.size() != 3 * a.neighbors.size()) fail("the tangential history does not match the list");
+    }
+    {
+      const h5::Handle g = f.open_group("rebuild");
+      c.rebuild.box.lo = vec3(h5::read_vec3_attribute(f, g, "box_lo"));
+      c.rebuild.box.length = vec3(h5::read_vec3_attribute(f, g, "box_length"));
+      c.rebuild.box.strain_rate = vec3(h5::read_vec3_attribute(f, g, "strain_rate"));
+      c.rebuild.skin = h5::read_double_attribute(f, g, "skin");
+      c.rebuild.max_cutoff = h5::read_double_attribute(f, g, "max_cutoff");
+      c.rebuild.builds = h5::read_int_attribute(f, g, "builds");
+      a.reference_position = h5::read_doubles(f, g, "reference_position", 3);
+    }
+    {
+      const h5::Handle g = f.open_group("extras");
+      const auto number_keys = h5::read_strings(f, g, "number_keys");
+      const auto number_values = h5::read_doubles(f, g, "number_values", 1);
+      const auto string_keys = h5::read_strings(f, g, "string_keys");
+      const auto string_values = h5::read_strings(f, g, "string_values");
+      if (number_keys.size() != number_values.size() || string_keys.size() != string_values.size())
+        fail("the extras block is inconsistent");
+      for (std::size_t k = 0; k < number_keys.size(); ++k) c.extras.numbers[number_keys[k]] = number_values[k];
+      for (std::size_t k = 0; k < string_keys.size(); ++k) c.extras.strings[string_keys[k]] = string_values[k];
+    }
+    if (h5::read_int_attribute(f, root, "content_checksum") != a.checksum())
+      fail("content checksum mismatch: the data are damaged");
+
+    p.resize(static_cast<std::size_t>(n));
+    p.id = a.id;
+    p.position = unflatten(a.position);
+    p.velocity = unflatten(a.velocity);
+    p.angular_velocity = unflatten(a.angular_velocity);
+    p.force = unflatten(a.force);
+    p.torque = unflatten(a.torque);
+    p.radius = a.radius;
+    p.mass = a.mass;
+    p.inertia = a.inertia;
+    p.level = a.level;
+    p.flags = a.flags;
+    c.state.particles.copy_from_host(p);
+    c.state.box.lo = vec3(h5::read_vec3_attribute(f, root, "box_lo"));
+    c.state.box.length = vec3(h5::read_vec3_attribute(f, root, "box_length"));
+    c.state.box.strain_rate = vec3(h5::read_vec3_attribute(f, root, "strain_rate"));
+    c.state.step = h5::read_int_attribute(f, root, "step");
+    c.state.time = h5::read_double_attribute(f, root, "time");
+    c.state.timestep = h5::read_double_attribute(f, root, "timestep");
+    c.friction = h5::read_double_attribute(f, root, "friction");
+    c.list.offsets = to_device(a.offsets, "neighbor::offsets");
+    c.list.neighbors = to_device(a.neighbors, "neighbor::neighbors");
+    c.tangential_history = to_device_rows(a.history, "tangential_history");
+    c.rebuild.position = to_device_rows(a.reference_position, "neighbor::reference_position");
+    return c;
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    if (what.rfind("checkpoint '", 0) == 0) throw;
+    fail(what);  // an HDF5-level message: prefix the checkpoint it concerns
+  }
+  throw std::logic_error("unreachable");
+}
+
+void restore_contacts(const Checkpoint& c, ContactModule& contacts) {
+  const ContactSettings& s = contacts.settings();
+  const auto refuse = [&](const std::string& what) {
+    throw std::runtime_error("restart: " + what + " (the neighbor lists would differ from the checkpointed run's)");
+  };
+  if (s.method != c.neighbor_method)
+    refuse("the contact module searches with '" + s.method + "', the checkpoint with '" + c.neighbor_method + "'");
+  if (s.skin != c.skin)
+    refuse("the contact module's skin is " + std::to_string(s.skin) + " m, the checkpoint's " +
+           std::to_string(c.skin) + " m");
+  if (s.method == "multi" && s.levels != c.neighbor_levels)
+    refuse("make the contact module with levels = " + std::to_string(c.neighbor_levels) +
+           " (the count the checkpointed run used), not " + std::to_string(s.levels));
+  contacts.restore(c.list, c.tangential_history, c.rebuild);
+  contacts.set_friction(c.friction);
+}
+
+CheckpointWriter::CheckpointWriter(std::string directory, int keep, MPI_Comm comm)
+    : directory_(std::move(directory)), keep_(keep), comm_(comm) {
+  if (keep_ < 1) throw std::invalid_argument("CheckpointWriter: keep at least one checkpoint");
+  int ranks = 1;
+  MPI_Comm_size(comm_, &ranks);
+  if (ranks > 1)
+    throw std::runtime_error("checkpoints (format version " + std::to_string(kCheckpointFormatVersion) +
+                             ") hold the state of one rank; this run has " + std::to_string(ranks));
+  fs::create_directories(directory_);
+}
+
+std::string CheckpointWriter::file_name(std::int64_t step) {
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint_%010lld.h5", static_cast<long long>(step));
+  return name;
+}
+
+std::string CheckpointWriter::write(const SimulationState& state, const ContactModule& contacts,
+                                    const CheckpointExtras& extras) {
+  const std::string name = file_name(state.step);
+  const std::string path = directory_ + "/" + name;
+  write_checkpoint_file(path, capture_checkpoint(state, contacts, extras));
+  {
+    AtomicFile latest(directory_ + "/latest");
+    latest.stream() << name << "\n";
+    latest.commit();
+  }
+  // Oldest first; everything but the newest keep_ goes, and so do temporary files that a killed
+  // write left behind (never the one named by `latest`, which is complete).
+  std::vector<std::pair<std::int64_t, fs::path>> found;
+  for (const auto& entry : fs::directory_iterator(directory_)) {
+    const std::string file = entry.path().filename().string();
+    std::smatch m;
+    if (std::regex_match(file, m, checkpoint_pattern())) {
+      found.emplace_back(std::stoll(m[1].str()), entry.path());
+    } else if (file.rfind("checkpoint_", 0) == 0 && file.find(".h5.tmp.") != std::string::npos) {
+      std::error_code ignored;
+      fs::remove(entry.path(), ignored);
+    }
+  }
+  std::sort(found.begin(), found.end());
+  for (std::size_t k = 0; k + static_cast<std::size_t>(keep_) < found.size(); ++k)
+    if (found[k].second.filename() != name) fs::remove(found[k].second);
+  return path;
+}
+
+CheckpointOutput::CheckpointOutput(std::shared_ptr<CheckpointWriter> writer, std::int64_t interval_steps,
+                                   std::shared_ptr<const ContactModule> contacts, ExtrasSource extras)
+    : writer_(std::move(writer)), interval_(interval_steps), contacts_(std::move(contacts)),
+      extras_(std::move(extras)) {
+  if (interval_ <= 0) throw std::invalid_argument("CheckpointOutput: the interval must be at least one step");
+}
+
+void CheckpointOutput::end_of_step(SimulationState& state) {
+  if (state.step % interval_ == 0) writer_->write(state, *contacts_, extras_ ? extras_(state) : CheckpointExtras{});
+}
+
+std::string latest_checkpoint(const std::string& directory) {
+  const std::string pointer = directory + "/latest";
+  std::ifstream in(pointer);
+  std::string name;
+  if (!(in >> name) || name.empty())
+    throw std::runtime_error("no checkpoint in '" + directory + "' ('" + pointer + "' is missing or empty)");
+  return directory + "/" + name;
+}
+
+}  // namespace polydem::app

@@ -1,0 +1,52 @@
+#pragma once
+//! The isotropic stress servo as a step module: every few steps it measures the mean stress and
+//! the affine stiffness and sets the three box strain rates by the control law of
+//! physics/stress_servo.hpp; it ends its stage once the sample is at the target stress and in
+//! equilibrium (stress, unbalanced-force and kinetic-energy criteria all met at once).
+#include <cstdint>
+#include <memory>
+
+#include "app/contact_module.hpp"
+#include "app/diagnostics.hpp"
+#include "physics/stress_servo.hpp"
+
+namespace polydem::app {
+
+struct EquilibriumCriteria {
+  double stress_tolerance = 0.01;   //!< |p − p_target| / p_target
+  double unbalanced_force = 0.01;   //!< mean |F_net| / mean contact force
+  double kinetic_energy = 1e-4;     //!< E_kin / (p_target V): loose; rattlers keep moving between contacts
+};
+
+struct IsotropicServoSettings {
+  physics::ServoParams servo;
+  EquilibriumCriteria criteria;
+  std::int64_t control_interval = 10;  //!< steps between strain-rate updates
+  std::int64_t check_interval = 200;   //!< steps between equilibrium checks
+  double density = 0.0;
+  SizeStatistics sizes;
+};
+
+class IsotropicServo : public StepModule {
+ public:
+  IsotropicServo(const IsotropicServoSettings& settings, std::shared_ptr<const ContactModule> contacts);
+  std::string name() const override { return "isotropic_servo"; }
+  void setup(SimulationState& state) override;
+  void end_of_step(SimulationState& state) override;
+  bool stop_requested(const SimulationState&) const override { return converged_; }
+
+  bool converged() const { return converged_; }
+  //! The last equilibrium check (for the stage summary).
+  const Diagnostics& last_check() const { return last_; }
+
+ private:
+  void control(SimulationState& state);
+  bool in_equilibrium(const SimulationState& state);
+
+  IsotropicServoSettings settings_;
+  std::shared_ptr<const ContactModule> contacts_;
+  bool converged_ = false;
+  Diagnostics last_;
+};
+
+}  // namespace polydem::app

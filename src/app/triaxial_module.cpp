@@ -1,0 +1,77 @@
+#include "app/triaxial_module.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "physics/contact_statistics.hpp"
+
+namespace polydem::app {
+
+TriaxialLoading::TriaxialLoading(const TriaxialSettings& settings, std::shared_ptr<const ContactModule> contacts)
+    : settings_(settings), contacts_(std::move(contacts)) {}
+
+void TriaxialLoading::setup(SimulationState& state) {
+  reference_z_ = state.box.length[2];
+  start_ = std::chrono::steady_clock::now();
+  quality_ = ServoQuality{};
+  integral_rate_[0] = integral_rate_[1] = 0.0;
+  control(state);
+}
+
+void TriaxialLoading::control(SimulationState& state) {
+  PeriodicBox& box = state.box;
+  const double axial_rate = -settings_.axial_strain_rate;  // compression shortens z
+  if (settings_.lateral == "constant_volume") {
+    box.strain_rate = Vec3{{-0.5 * axial_rate, -0.5 * axial_rate, axial_rate}};
+    return;
+  }
+  const physics::ContactSums sums = physics::contact_sums(contacts_->forces(), state.particles, box);
+  const double volume = box.volume();
+  double sigma[3];
+  for (int d = 0; d < 3; ++d) sigma[d] = sums.force_branch[d][d] / volume;
+  const double p = (sigma[0] + sigma[1] + sigma[2]) / 3.0;
+  if (axial_strain(state) > settings_.settle_strain && settings_.lateral == "constant_p") {
+    const double error = std::fabs(p - settings_.target_pressure) / settings_.target_pressure;
+    quality_.samples += 1.0;
+    quality_.sum_squares += error * error;
+    quality_.max_error = std::max(quality_.max_error, error);
+  }
+  const double lateral_target = settings_.lateral == "constant_p" ? 0.5 * (3.0 * settings_.target_pressure - sigma[2])
+                                                                 : settings_.lateral_stress;
+  // Each lateral axis: feed-forward of the volume-preserving rate −ε̇_z/2, plus a proportional and
+  // an integral term on its stress error. The proportional gain is that of the isotropic servo
+  // (1/(K τ)); the integral term learns the extra rate dilatancy or contraction needs, so that a
+  // steady shear leaves no steady stress error.
+  const double stiffness = sums.stiffness_branch2 / (3.0 * volume);
+  const double longest = std::max({box.length[0], box.length[1], box.length[2]});
+  Vec3 rate{{-0.5 * axial_rate, -0.5 * axial_rate, axial_rate}};
+  if (stiffness > 0.0) {
+    physics::ServoParams servo;
+    servo.target_stress = lateral_target;
+    servo.relaxation = settings_.relaxation;
+    const double tau = physics::servo_relaxation_time(servo, stiffness, 0.6, settings_.density, longest);
+    const double interval = settings_.control_interval * state.timestep;
+    const double cap = 10.0 * settings_.axial_strain_rate + 0.1 * settings_.target_pressure / (stiffness * tau);
+    for (int d = 0; d < 2; ++d) {
+      const double proportional = (sigma[d] - lateral_target) / (stiffness * tau);
+      integral_rate_[d] = std::clamp(integral_rate_[d] + proportional * interval / tau, -cap, cap);
+      rate[d] = std::clamp(rate[d] + proportional + integral_rate_[d], -cap, cap);
+    }
+  }
+  box.strain_rate = rate;
+}
+
+void TriaxialLoading::end_of_step(SimulationState& state) {
+  if (state.step % settings_.control_interval == 0) control(state);
+}
+
+bool TriaxialLoading::stop_requested(const SimulationState& state) const {
+  if (settings_.wall_seconds > 0.0 &&
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > settings_.wall_seconds) {
+    out_of_time_ = true;
+    return true;
+  }
+  return axial_strain(state) >= settings_.target_axial_strain;
+}
+
+}  // namespace polydem::app

@@ -1,0 +1,123 @@
+#include "physics/contact_statistics.hpp"
+
+namespace polydem::physics {
+
+namespace {
+
+constexpr int contact_sum_count = 1 + 9 + 9 + 3;
+
+//! Array reduction over list rows (the form of reducer shared by Kokkos 3.4 and 4.x).
+struct ContactSumFunctor {
+  using value_type = double[];
+  int value_count = contact_sum_count;
+  Particles particles;
+  PeriodicBox box;
+  Kokkos::View<int*, MemSpace> offsets, neighbors;
+  SlotVectorView slot_force;
+  double normal_modulus;
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int i, double* sum) const {
+    for (int s = offsets(i); s < offsets(i + 1); ++s) {
+      const int j = neighbors(s);
+      const Vec3 branch = box.minimum_image(load3(particles.position, i) - load3(particles.position, j));
+      const double distance = math::sqrt(norm2(branch));
+      const double overlap = particles.radius(i) + particles.radius(j) - distance;
+      if (overlap <= 0.0) continue;
+      const Vec3 f = load3(slot_force, s);
+      const Vec3 n = (1.0 / distance) * branch;
+      sum[0] += 1.0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          sum[1 + 3 * a + b] += f[a] * branch[b];
+          sum[10 + 3 * a + b] += n[a] * n[b];
+        }
+      const double fn = dot(f, n);
+      sum[19] += math::fabs(fn);
+      sum[20] += math::sqrt(norm2(f));
+      const double r_eff = particles.radius(i) * particles.radius(j) / (particles.radius(i) + particles.radius(j));
+      sum[21] += 1.5 * normal_modulus * math::sqrt(r_eff * overlap) * distance * distance;
+    }
+  }
+  KOKKOS_INLINE_FUNCTION void init(double* sum) const {
+    for (int k = 0; k < contact_sum_count; ++k) sum[k] = 0.0;
+  }
+  KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
+    for (int k = 0; k < contact_sum_count; ++k) dst[k] += src[k];
+  }
+};
+
+constexpr int connectivity_count = 8;
+
+struct ConnectivityFunctor {
+  using value_type = double[];
+  int value_count = connectivity_count;
+  Kokkos::View<int*, MemSpace> counts;
+  Particles particles;
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int i, double* sum) const {
+    const int c = counts(i);
+    const double r = particles.radius(i);
+    const double volume = 4.0 / 3.0 * 3.14159265358979323846 * r * r * r;
+    sum[0] += 1.0;
+    sum[1] += c == 0;
+    sum[2] += c == 1;
+    sum[3] += c >= 2;
+    sum[4] += c >= 4;
+    if (c > 0) sum[5] += math::sqrt(norm2(load3(particles.force, i)));
+    if (c >= 2) {
+      sum[6] += volume;
+      sum[7] += volume * 2.0 * r;
+    }
+  }
+  KOKKOS_INLINE_FUNCTION void init(double* sum) const {
+    for (int k = 0; k < connectivity_count; ++k) sum[k] = 0.0;
+  }
+  KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
+    for (int k = 0; k < connectivity_count; ++k) dst[k] += src[k];
+  }
+};
+
+}  // namespace
+
+ContactSums contact_sums(const ContactForces& forces, const Particles& particles, const PeriodicBox& box) {
+  ContactSumFunctor f;
+  f.particles = particles;
+  f.box = box;
+  f.offsets = forces.list().offsets;
+  f.neighbors = forces.list().neighbors;
+  f.slot_force = forces.slot_force();
+  f.normal_modulus = forces.params().normal_modulus;
+  double sum[contact_sum_count] = {};
+  Kokkos::parallel_reduce("polydem::contact_sums", Kokkos::RangePolicy<ExecSpace>(0, forces.list().count), f, sum);
+  ContactSums out;
+  out.contacts = sum[0];
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      out.force_branch[a][b] = sum[1 + 3 * a + b];
+      out.normal_normal[a][b] = sum[10 + 3 * a + b];
+    }
+  out.normal_force = sum[19];
+  out.force = sum[20];
+  out.stiffness_branch2 = sum[21];
+  return out;
+}
+
+ConnectivitySums connectivity_sums(const Kokkos::View<int*, MemSpace>& contact_counts, const Particles& particles) {
+  ConnectivityFunctor f;
+  f.counts = contact_counts;
+  f.particles = particles;
+  double sum[connectivity_count] = {};
+  Kokkos::parallel_reduce("polydem::connectivity_sums", Kokkos::RangePolicy<ExecSpace>(0, particles.size()), f, sum);
+  ConnectivitySums out;
+  out.particles = sum[0];
+  out.with_0 = sum[1];
+  out.with_1 = sum[2];
+  out.at_least_2 = sum[3];
+  out.at_least_4 = sum[4];
+  out.net_force = sum[5];
+  out.volume_at_least_2 = sum[6];
+  out.volume_diameter_at_least_2 = sum[7];
+  return out;
+}
+
+}  // namespace polydem::physics

@@ -1,0 +1,360 @@
+// Checkpoint and restart: N steps + checkpoint + load into a fresh Simulation and ContactModule +
+// N steps equals 2N uninterrupted steps bitwise; damaged or mismatched files give clear errors;
+// a write killed half-way leaves the previous checkpoint readable and restartable; the stop flag
+// of SIGTERM/SIGINT ends a run between steps.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <numeric>
+#include <random>
+#include <thread>
+
+#include "app/checkpoint.hpp"
+#include "app/sample.hpp"
+#include "app/signals.hpp"
+#include "contact_test_rig.hpp"
+
+using namespace polydem;
+using namespace polydem::testing;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path fresh_directory(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("polydem_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+app::ContactSettings gas_settings(int levels) {
+  app::ContactSettings settings;
+  settings.method = "multi";
+  settings.levels = levels;
+  settings.skin = 0.02e-3;
+  settings.max_overlap_ratio = 1.0;
+  return settings;
+}
+
+//! A frictional granular gas under box shear (as in test_contact_history): contacts form, slide
+//! and break, the list is rebuilt and the particles re-sorted throughout.
+app::SimulationState gas_state() {
+  app::SampleConfig sample;
+  sample.psd = "log-linear";
+  sample.size_ratio = 5.0;
+  sample.d_max = 1e-3;
+  sample.particles = 1000;
+  sample.seed = 8;
+  sample.solid_fraction = 0.3;
+  app::GeneratedSample g = app::generate_random_cloud(sample, 2650.0);
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (std::size_t i = 0; i < g.particles.size(); ++i) {
+    g.particles.velocity[i] = Vec3{{5.0 * n01(rng), 5.0 * n01(rng), 5.0 * n01(rng)}};
+    g.particles.angular_velocity[i] = Vec3{{2e3 * n01(rng), 2e3 * n01(rng), 2e3 * n01(rng)}};
+  }
+  app::SimulationState s;
+  s.box = g.box;
+  s.box.strain_rate = Vec3{{-20.0, 10.0, 10.0}};
+  s.timestep = 5e-9;
+  s.particles.copy_from_host(g.particles);
+  return s;
+}
+
+struct GasRun {
+  std::unique_ptr<app::Simulation> sim;
+  std::shared_ptr<app::ContactModule> contacts;
+};
+
+//! A run set up the way the driver starts a stage (levels 0: the automatic choice).
+GasRun start_gas() {
+  GasRun r;
+  r.sim = std::make_unique<app::Simulation>(gas_state(), IntegratorSettings{});
+  r.contacts = std::make_shared<app::ContactModule>(gas_settings(0), paper_material(0.5, 0.3));
+  r.sim->add_module(r.contacts);
+  r.sim->setup();
+  return r;
+}
+
+//! A fresh Simulation and ContactModule continued from a checkpoint file, as a restart does.
+GasRun resume_from(const std::string& path, std::int64_t expected_particles = 1000) {
+  app::Checkpoint checkpoint = app::load_checkpoint(path, expected_particles);
+  GasRun r;
+  r.contacts = std::make_shared<app::ContactModule>(gas_settings(checkpoint.neighbor_levels),
+                                                    paper_material(0.5, 0.9 /* replaced by the saved μ */));
+  app::restore_contacts(checkpoint, *r.contacts);
+  r.sim = std::make_unique<app::Simulation>(std::move(checkpoint.state), IntegratorSettings{});
+  r.sim->add_module(r.contacts);
+  return r;  // no setup(): the saved forces are those the next half kick uses
+}
+
+HostParticles by_id(const Particles& particles) {
+  const HostParticles p = particles.copy_to_host();
+  std::vector<std::size_t> order(p.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+  HostParticles sorted;
+  sorted.resize(p.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    sorted.id[k] = p.id[order[k]];
+    sorted.position[k] = p.position[order[k]];
+    sorted.velocity[k] = p.velocity[order[k]];
+    sorted.angular_velocity[k] = p.angular_velocity[order[k]];
+  }
+  return sorted;
+}
+
+//! A state on the host (no Views: it outlives Kokkos in a static).
+struct HostState {
+  std::int64_t step = 0;
+  double time = 0.0;
+  PeriodicBox box;
+  HostParticles particles;  //!< in id order
+};
+HostState host_state(const app::SimulationState& s) { return HostState{s.step, s.time, s.box, by_id(s.particles)}; }
+
+void expect_bitwise_equal(const app::SimulationState& state, const HostState& b) {
+  const HostState a = host_state(state);
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_EQ(a.time, b.time);
+  for (int d = 0; d < 3; ++d) EXPECT_EQ(a.box.length[d], b.box.length[d]);
+  const HostParticles &x = a.particles, &y = b.particles;
+  ASSERT_EQ(x.size(), y.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    ASSERT_EQ(x.id[i], y.id[i]);
+    for (int d = 0; d < 3; ++d) {
+      ASSERT_EQ(x.position[i][d], y.position[i][d]) << "id " << x.id[i];
+      ASSERT_EQ(x.velocity[i][d], y.velocity[i][d]) << "id " << x.id[i];
+      ASSERT_EQ(x.angular_velocity[i][d], y.angular_velocity[i][d]) << "id " << x.id[i];
+    }
+  }
+}
+
+constexpr int kHalf = 600;
+
+//! The state after 2 × kHalf uninterrupted steps (computed once).
+const HostState& uninterrupted() {
+  static const HostState reference = [] {
+    GasRun r = start_gas();
+    r.sim->run(2 * kHalf);
+    EXPECT_GT(r.contacts->rebuilds(), 6);
+    return host_state(r.sim->state());
+  }();
+  return reference;
+}
+
+//! kHalf steps, then a checkpoint in `dir`; returns its path.
+std::string checkpoint_after_half(const fs::path& dir, app::CheckpointExtras extras = {}) {
+  GasRun r = start_gas();
+  r.sim->run(kHalf);
+  app::CheckpointWriter writer(dir.string(), 3, MPI_COMM_SELF);
+  return writer.write(r.sim->state(), *r.contacts, extras);
+}
+
+std::string expect_load_error(const std::string& path, std::int64_t expected = -1) {
+  try {
+    app::load_checkpoint(path, expected);
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << "the message must name the file: " << what;
+    return what;
+  }
+  ADD_FAILURE() << "no error for " << path;
+  return "";
+}
+
+}  // namespace
+
+TEST(Checkpoint, RestartContinuesBitwiseIntoAFreshSimulation) {
+  const fs::path dir = fresh_directory("checkpoint_bitwise");
+  app::CheckpointExtras extras;
+  extras.numbers["stage"] = 2;
+  extras.numbers["servo_integral"] = -1.25e-7;
+  extras.strings["stage_type"] = "triaxial";
+  const std::string path = checkpoint_after_half(dir, extras);
+  EXPECT_EQ(app::latest_checkpoint(dir.string()), path);
+
+  GasRun resumed = resume_from(path);
+  EXPECT_EQ(resumed.sim->state().step, kHalf);
+  const long long builds_at_restart = resumed.contacts->rebuilds();
+  resumed.sim->run(kHalf);
+  EXPECT_GT(resumed.contacts->rebuilds(), builds_at_restart + 2) << "the continued run must rebuild its lists";
+  expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+
+  const app::Checkpoint loaded = app::load_checkpoint(path);
+  EXPECT_EQ(loaded.extras.numbers, extras.numbers);
+  EXPECT_EQ(loaded.extras.strings, extras.strings);
+  EXPECT_EQ(loaded.friction, 0.3);
+  fs::remove_all(dir);
+}
+
+TEST(Checkpoint, DamagedOrMismatchedFilesGiveClearErrors) {
+  const fs::path dir = fresh_directory("checkpoint_errors");
+  const std::string good = checkpoint_after_half(dir);
+
+  EXPECT_NE(expect_load_error((dir / "absent.h5").string()).find("no such file"), std::string::npos);
+  EXPECT_NE(expect_load_error(good, 999).find("holds 1000 particles, expected 999"), std::string::npos);
+
+  const std::string truncated = (dir / "truncated.h5").string();
+  fs::copy_file(good, truncated);
+  fs::resize_file(truncated, fs::file_size(truncated) / 2);
+  EXPECT_NE(expect_load_error(truncated).find("truncated or corrupt"), std::string::npos);
+
+  const std::string text = (dir / "text.h5").string();
+  std::ofstream(text) << "not HDF5 at all\n";
+  EXPECT_NE(expect_load_error(text).find("not a readable HDF5 file"), std::string::npos);
+
+  const auto edit = [&](const std::string& name, const std::function<void(hid_t)>& change) {
+    const std::string path = (dir / name).string();
+    fs::copy_file(good, path);
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    change(f);
+    H5Fclose(f);
+    return path;
+  };
+  const std::string version = edit("version.h5", [](hid_t f) {
+    const long long other = 99;
+    const hid_t a = H5Aopen(f, "format_version", H5P_DEFAULT);
+    H5Awrite(a, H5T_NATIVE_LLONG, &other);
+    H5Aclose(a);
+  });
+  EXPECT_NE(expect_load_error(version).find("format version 99, this polydem reads version 1"), std::string::npos);
+
+  const std::string missing = edit("missing.h5", [](hid_t f) { H5Ldelete(f, "/particles/velocity", H5P_DEFAULT); });
+  EXPECT_NE(expect_load_error(missing).find("dataset 'velocity' is missing"), std::string::npos);
+
+  const std::string flipped = edit("flipped.h5", [](hid_t f) {
+    const hid_t d = H5Dopen2(f, "/particles/position", H5P_DEFAULT);
+    std::vector<double> x(3000);
+    H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, x.data());
+    x[1234] = std::nextafter(x[1234], 1.0);  // one ulp: HDF5 itself cannot notice
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, x.data());
+    H5Dclose(d);
+  });
+  EXPECT_NE(expect_load_error(flipped).find("checksum mismatch"), std::string::npos);
+
+  // A restart module that would build other lists is refused too.
+  const app::Checkpoint checkpoint = app::load_checkpoint(good);
+  app::ContactModule other(gas_settings(checkpoint.neighbor_levels + 1), paper_material(0.5, 0.3));
+  try {
+    app::restore_contacts(checkpoint, other);
+    ADD_FAILURE() << "another level count was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("levels = " + std::to_string(checkpoint.neighbor_levels)),
+              std::string::npos)
+        << e.what();
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Checkpoint, KeepsTheNewestKAndLatestNamesTheNewest) {
+  const fs::path dir = fresh_directory("checkpoint_keep");
+  GasRun r = start_gas();
+  auto writer = std::make_shared<app::CheckpointWriter>(dir.string(), 2, MPI_COMM_SELF);
+  r.sim->add_module(std::make_shared<app::CheckpointOutput>(writer, 5, r.contacts, [](const app::SimulationState& s) {
+    app::CheckpointExtras e;
+    e.numbers["written_at"] = static_cast<double>(s.step);
+    return e;
+  }));
+  r.sim->run(22);
+  std::vector<std::string> files;
+  for (const auto& entry : fs::directory_iterator(dir)) files.push_back(entry.path().filename().string());
+  std::sort(files.begin(), files.end());
+  EXPECT_EQ(files, (std::vector<std::string>{"checkpoint_0000000015.h5", "checkpoint_0000000020.h5", "latest"}));
+  EXPECT_EQ(app::latest_checkpoint(dir.string()), (dir / "checkpoint_0000000020.h5").string());
+  EXPECT_EQ(app::load_checkpoint(app::latest_checkpoint(dir.string())).extras.numbers.at("written_at"), 20.0);
+  EXPECT_THROW(app::latest_checkpoint((dir / "nothing_here").string()), std::runtime_error);
+  fs::remove_all(dir);
+}
+
+TEST(Checkpoint, AnUnfinishedWriteLeavesThePreviousCheckpointRestartable) {
+  const fs::path dir = fresh_directory("checkpoint_unfinished");
+  const std::string good = checkpoint_after_half(dir);
+  // What a write killed before its rename leaves: a partial file under the temporary name.
+  const std::string partial = (dir / (app::CheckpointWriter::file_name(kHalf + 100) + ".tmp.4242")).string();
+  fs::copy_file(good, partial);
+  fs::resize_file(partial, fs::file_size(partial) / 3);
+  EXPECT_EQ(app::latest_checkpoint(dir.string()), good);
+  GasRun resumed = resume_from(app::latest_checkpoint(dir.string()));
+  resumed.sim->run(kHalf);
+  expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+  fs::remove_all(dir);
+}
+
+TEST(Checkpoint, AWriterKilledMidWriteLeavesTheLatestCheckpointRestartable) {
+  const fs::path dir = fresh_directory("checkpoint_killed");
+  const std::string first = checkpoint_after_half(dir);
+
+  // A child process writes checkpoints of later steps back to back (the real writer: temporary,
+  // rename, `latest`, pruning) until it is SIGKILLed, which happens as soon as one of its
+  // temporary files is seen: in the middle of a write.
+  GasRun source = resume_from(first);
+  app::CheckpointWriter writer(dir.string(), 3, MPI_COMM_SELF);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    try {
+      for (std::int64_t step = kHalf + 1;; ++step) {
+        source.sim->state().step = step;
+        writer.write(source.sim->state(), *source.contacts);
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "checkpoint writer child: %s\n", e.what());
+      ::_exit(3);
+    }
+  }
+  bool seen = false;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  int status = 0;
+  while (!seen && std::chrono::steady_clock::now() < deadline && ::waitpid(child, &status, WNOHANG) == 0)
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      const std::string name = entry.path().filename().string();
+      // A temporary of the third write or later: the child is past its start-up and mid-write.
+      if (name.find(".h5.tmp.") != std::string::npos &&
+          name.substr(0, 21) > app::CheckpointWriter::file_name(kHalf + 2).substr(0, 21)) {
+        seen = true;
+        break;
+      }
+    }
+  if (::kill(child, SIGKILL) == 0) ::waitpid(child, &status, 0);
+  ASSERT_TRUE(seen) << "the child never got to write";
+  ASSERT_TRUE(WIFSIGNALED(status));
+
+  const std::string latest = app::latest_checkpoint(dir.string());
+  const app::Checkpoint loaded = app::load_checkpoint(latest, 1000);
+  EXPECT_GT(loaded.state.step, kHalf + 1);
+  // Apart from its step, the newest checkpoint is the state of the first: restarting it with
+  // the step set back continues exactly like the uninterrupted run.
+  GasRun resumed = resume_from(latest);
+  resumed.sim->state().step = kHalf;
+  resumed.sim->run(kHalf);
+  expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+  fs::remove_all(dir);
+}
+
+TEST(StopSignal, SigtermSetsTheFlagAndStopsTheRunBetweenSteps) {
+  app::install_stop_signal_handlers();
+  app::clear_stop_request();
+  EXPECT_FALSE(app::stop_requested());
+  GasRun r = start_gas();
+  r.sim->add_module(std::make_shared<app::StopOnSignal>(MPI_COMM_WORLD));
+  EXPECT_EQ(r.sim->run(3), 3);
+  std::raise(SIGTERM);
+  EXPECT_TRUE(app::stop_requested());
+  EXPECT_EQ(app::stop_signal_name(), "SIGTERM");
+  EXPECT_TRUE(app::stop_requested_on_any_rank(MPI_COMM_WORLD));
+  EXPECT_EQ(r.sim->run(10), 0);  // the driver now writes a checkpoint and exits
+  app::clear_stop_request();
+  std::raise(SIGINT);
+  EXPECT_EQ(app::stop_signal_name(), "SIGINT");
+  app::clear_stop_request();
+  EXPECT_EQ(r.sim->run(2), 2);
+}
