@@ -1,5 +1,5 @@
 # polydem: the two commands. Each does all set-up on a fresh Debian 12 machine.
-#   make run    install packages, build Kokkos and polydem, run the bundled demo
+#   make run    install packages, build Kokkos and polydem, run the bundled demo and plot it
 #   make test   install packages, build Kokkos and polydem, run the whole test suite
 #   make cuda   compile everything for CUDA (sm_90) in build-cuda/ (compile check; no GPU needed)
 BUILD      ?= build
@@ -17,8 +17,12 @@ build: packages
 	@cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) > /dev/null
 	@cmake --build $(BUILD) -j $(JOBS)
 
+# Debian's python3 (with python3-matplotlib/-h5py), not whatever python3 comes first on PATH.
+PYTHON     ?= /usr/bin/python3
+
 run: build
 	$(BUILD)/polydem $(DEMO)
+	$(PYTHON) scripts/plot.py out/demo
 
 test: build
 	cd $(BUILD) && OMP_PROC_BIND=false ctest --output-on-failure -j 2

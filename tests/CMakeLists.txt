@@ -74,6 +74,10 @@ add_test(NAME determinism_two_threads
 set_tests_properties(determinism_two_threads PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2"
                      PROCESSORS 2)
 
+add_test(NAME cli_restart COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_restart.sh
+                                  $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
+
 add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_input.sh
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")

@@ -125,13 +125,17 @@ TEST(Diagnostics, SizeStatisticsByVolume) {
 TEST(StressServo, ControlLawSignsAndLimits) {
   physics::ServoParams p;
   p.target_stress = 1e5;
-  const double cap = 10.0;
-  EXPECT_DOUBLE_EQ(physics::servo_strain_rate(p, 0.0, 0.0, 1.0, cap), -cap);     // loose: compress at the cap
-  EXPECT_GT(physics::servo_strain_rate(p, 2e5, 1e8, 1e-3, cap), 0.0);            // too high: expand
-  EXPECT_LT(physics::servo_strain_rate(p, 5e4, 1e8, 1e-3, cap), 0.0);            // too low: compress
-  EXPECT_DOUBLE_EQ(physics::servo_strain_rate(p, 1e5, 1e8, 1e-3, cap), 0.0);     // on target: hold
-  // Away from the cap the rate closes the error in τ: ε̇ K τ = Δσ.
-  EXPECT_NEAR(physics::servo_strain_rate(p, 1.01e5, 1e8, 1e-3, cap) * 1e8 * 1e-3, 1e3, 1e-9);
+  const double cap = 10.0, settle = 1.0;
+  EXPECT_DOUBLE_EQ(physics::servo_strain_rate(p, 0.0, 0.0, 1.0, cap, settle), -cap);     // loose: the cap
+  EXPECT_NEAR(physics::servo_strain_rate(p, 2.5e4, 1e8, 1.0, cap, settle), -(settle + 0.5 * (cap - settle)), 1e-12);
+  EXPECT_NEAR(physics::servo_strain_rate(p, 4.9999e4, 1e8, 1.0, cap, settle), -settle, 1e-3);  // continuous at σ_t/2
+  EXPECT_GT(physics::servo_strain_rate(p, 2e5, 1e8, 1e-3, cap, settle), 0.0);            // too high: expand
+  EXPECT_LT(physics::servo_strain_rate(p, 6e4, 1e8, 1e-3, cap, settle), 0.0);            // too low: compress
+  EXPECT_DOUBLE_EQ(physics::servo_strain_rate(p, 1e5, 1e8, 1e-3, cap, settle), 0.0);     // on target: hold
+  EXPECT_DOUBLE_EQ(physics::servo_strain_rate(p, 2e5, 1e2, 1e-3, cap, settle), settle);  // never above ε̇_qs
+  // Near the target: the larger of Δσ/(K τ) and the band term ε̇_qs Δσ/(band σ_t).
+  EXPECT_NEAR(physics::servo_strain_rate(p, 1.01e5, 1e8, 1e-3, cap, settle), settle * 0.01 / p.band, 1e-12);
+  EXPECT_NEAR(physics::servo_strain_rate(p, 1.0001e5, 1e4, 1e-3, cap, settle) * 1e4 * 1e-3, 10.0, 1e-9);
 }
 
 TEST(StressServo, IsotropicCompressionReachesTargetAndHoldsIt) {
@@ -158,6 +162,7 @@ TEST(StressServo, IsotropicCompressionReachesTargetAndHoldsIt) {
   IsotropicServoSettings settings;
   settings.servo.target_stress = 1e5;
   settings.servo.max_inertial_number = 0.2;
+  settings.servo.settle_inertial_number = 5e-3;
   settings.density = 2650.0;
   settings.sizes = size_statistics(g.particles);
   auto servo = std::make_shared<IsotropicServo>(settings, contacts);

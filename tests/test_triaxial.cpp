@@ -138,6 +138,7 @@ const Prepared& prepared(double ratio) {
   IsotropicServoSettings settings;
   settings.servo.target_stress = 1e5;
   settings.servo.max_inertial_number = 0.2;
+  settings.servo.settle_inertial_number = 5e-3;
   settings.density = 2650.0;
   settings.sizes = size_statistics(g.particles);
   auto servo = std::make_shared<IsotropicServo>(settings, contacts);

@@ -17,6 +17,9 @@ std::optional<CliOptions> parse_command_line(int argc, char** argv, int& exit_co
       ->take_all()->allow_extra_args(false);
   cli.add_option("--threads", options.threads, "host threads (OpenMP backend)")->check(CLI::Range(1, 4096));
   cli.add_flag("--check", options.check_only, "validate the input deck and exit");
+  cli.add_option("--restart", options.restart,
+                 "continue from a checkpoint file, or from the newest checkpoint in an output directory")
+      ->check(CLI::ExistingPath);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -11,6 +11,7 @@ struct CliOptions {
   std::vector<std::string> overrides;  //!< --set key=value, applied in order
   int threads = 0;                     //!< 0: Kokkos default (OMP_NUM_THREADS or all cores)
   bool check_only = false;             //!< validate the input and stop
+  std::string restart;                 //!< checkpoint file or output directory to continue from
 };
 
 //! Parses argv. Returns nullopt when the program should exit with `exit_code` (help, version,

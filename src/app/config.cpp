@@ -79,6 +79,8 @@ StageConfig read_stage(TableReader t) {
     s.unbalanced_force = t.real("unbalanced_force", RealRange::open(0.0, 1.0), s.unbalanced_force);
     s.kinetic_energy = t.real("kinetic_energy", RealRange::open(0.0, 1.0), s.kinetic_energy);
     s.max_inertial_number = t.real("max_inertial_number", RealRange{0.0, 1.0, false, true}, s.max_inertial_number);
+    s.settle_inertial_number =
+        t.real("settle_inertial_number", RealRange{0.0, 1.0, false, true}, s.settle_inertial_number);
     s.relaxation = t.real("relaxation", RealRange::closed(0.5, 1e4), s.relaxation);
   }
   t.finish();
@@ -91,6 +93,9 @@ void read_output(TableReader t, OutputConfig& o) {
   o.thermo_interval = t.integer("thermo", IntRange{1, INT64_MAX / 2}, o.thermo_interval);
   o.dump_interval = t.integer("dump", IntRange{0, INT64_MAX / 2}, o.dump_interval);
   o.kinetic_stress = t.boolean("kinetic_stress", o.kinetic_stress);
+  o.snapshot_interval = t.integer("snapshot", IntRange{0, INT64_MAX / 2}, o.snapshot_interval);
+  o.checkpoint_interval = t.integer("checkpoint", IntRange{0, INT64_MAX / 2}, o.checkpoint_interval);
+  o.keep_checkpoints = static_cast<int>(t.integer("keep_checkpoints", IntRange{1, 1000}, o.keep_checkpoints));
   if (t.has("dump_fields")) o.dump_fields = t.choice_list("dump_fields", dump_field_names());
   else t.declare("dump_fields");
   t.finish();

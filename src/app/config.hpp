@@ -52,6 +52,7 @@ struct StageConfig {
   double unbalanced_force = 0.01;     //!< mean |F_net| / mean contact force at equilibrium
   double kinetic_energy = 1e-4;       //!< E_kin / (p_target V) at equilibrium
   double max_inertial_number = 0.01;  //!< servo strain-rate cap, as I = ε̇ d_max sqrt(ρ/p_target)
+  double settle_inertial_number = 1e-3;  //!< servo rate near the target (above half of it)
   double relaxation = 5.0;            //!< servo time constant in stress-wave crossing times
   // triaxial
   double inertial_number = 1e-3;      //!< sets ε̇1 = I sqrt(ρ/p)/d
@@ -67,6 +68,9 @@ struct OutputConfig {
   std::int64_t thermo_interval = 100;
   std::int64_t dump_interval = 0;    //!< 0: no per-particle dump
   bool kinetic_stress = false;       //!< add Σ m v ⊗ v / V to the contact stress
+  std::int64_t snapshot_interval = 0;    //!< HDF5 snapshot every N steps (0: none)
+  std::int64_t checkpoint_interval = 0;  //!< checkpoint every N steps (0: only on SIGTERM/SIGINT)
+  int keep_checkpoints = 3;
   std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",
                                        "contacts"};
 };

@@ -26,6 +26,10 @@ struct KineticFunctor {
   KOKKOS_INLINE_FUNCTION void init(double* sum) const {
     for (int k = 0; k < 9; ++k) sum[k] = 0.0;
   }
+  // Kokkos 3.4 joins through volatile references, 4.x without: both overloads.
+  KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
+    for (int k = 0; k < 9; ++k) dst[k] += src[k];
+  }
   KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
     for (int k = 0; k < 9; ++k) dst[k] += src[k];
   }

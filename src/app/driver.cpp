@@ -3,9 +3,13 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 
+#include "app/checkpoint.hpp"
 #include "app/contact_module.hpp"
+#include "app/hdf5_snapshot.hpp"
+#include "app/signals.hpp"
 #include "app/diagnostics.hpp"
 #include "app/dump_output.hpp"
 #include "app/stress_servo_module.hpp"
@@ -61,23 +65,42 @@ double choose_timestep(const RunConfig& config, const HostParticles& p) {
 
 }  // namespace
 
-RunSummary run_simulation(const RunConfig& config) {
-  InitialState initial = make_initial_state(config);
-  if (initial.particles.size() == 0) throw std::runtime_error("the sample has no particles");
-  const double dt = choose_timestep(config, initial.particles);
+RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
+  // Everything that can fail on bad input or a bad checkpoint fails here, before any output.
+  std::optional<Checkpoint> checkpoint;
+  InitialState initial;
+  double dt = 0.0;
+  if (!restart.empty()) {
+    const std::string path = std::filesystem::is_directory(restart) ? latest_checkpoint(restart) : restart;
+    checkpoint = load_checkpoint(path);
+    initial.box = checkpoint->state.box;
+    initial.particles = checkpoint->state.particles.copy_to_host();
+    dt = checkpoint->state.timestep;
+    std::printf("restart from %s at step %lld (dt = %.6e s)\n", path.c_str(),
+                static_cast<long long>(checkpoint->state.step), dt);
+  } else {
+    initial = make_initial_state(config);
+    if (initial.particles.size() == 0) throw std::runtime_error("the sample has no particles");
+    dt = choose_timestep(config, initial.particles);
+  }
 
   // Inputs are valid and the sample exists: only now touch the output directory.
   const std::filesystem::path out_dir(config.output.directory);
   std::filesystem::create_directories(out_dir);
-  write_lammps_data((out_dir / "initial.data").string(), initial.box, initial.particles,
-                    "polydem initial configuration");
+  if (!checkpoint)
+    write_lammps_data((out_dir / "initial.data").string(), initial.box, initial.particles,
+                      "polydem initial configuration");
 
-  SimulationState state;
-  state.box = initial.box;
-  state.timestep = dt;
-  state.particles.copy_from_host(initial.particles);
   IntegratorSettings integrator;
   integrator.gravity = Vec3{{config.gravity[0], config.gravity[1], config.gravity[2]}};
+  SimulationState state;
+  if (checkpoint) {
+    state = checkpoint->state;
+  } else {
+    state.box = initial.box;
+    state.timestep = dt;
+    state.particles.copy_from_host(initial.particles);
+  }
   Simulation simulation(std::move(state), integrator);
 
   const double d_min = 2.0 * *std::min_element(initial.particles.radius.begin(), initial.particles.radius.end());
@@ -88,10 +111,16 @@ RunSummary run_simulation(const RunConfig& config) {
   contact.skin = config.neighbor.skin * d_min;
   contact.max_overlap_ratio = config.max_overlap;
   contact.check_interval = config.check_interval;
+  if (checkpoint) {  // the lists must be rebuilt exactly as the interrupted run built them
+    contact.method = checkpoint->neighbor_method;
+    contact.skin = checkpoint->skin;
+    if (contact.method == "multi" && contact.level_diameters.empty()) contact.levels = checkpoint->neighbor_levels;
+  }
   const physics::ElasticMaterial material{config.material.shear_modulus, config.material.poisson_ratio};
   auto contacts = std::make_shared<ContactModule>(
       contact, physics::make_hertz_mindlin_params(material, config.material.restitution,
                                                   config.material.tangential_damping, config.material.friction));
+  if (checkpoint) restore_contacts(*checkpoint, *contacts);
   std::shared_ptr<DumpOutput> dump;
   if (config.output.dump_interval > 0)
     dump = std::make_shared<DumpOutput>(out_dir.string(), config.output.dump_interval, config.output.dump_fields,
@@ -104,16 +133,30 @@ RunSummary run_simulation(const RunConfig& config) {
               "volume-weighted mean d = %.6g m\n",
               initial.particles.size(), sizes.d_min, sizes.d50, sizes.d_max, sizes.d_volume_mean);
   const std::string thermo_csv = (out_dir / "thermo.csv").string();
-  std::filesystem::remove(thermo_csv);
+  if (!checkpoint) std::filesystem::remove(thermo_csv);
+  std::shared_ptr<SnapshotWriter> snapshots;
+  if (config.output.snapshot_interval > 0)
+    snapshots = std::make_shared<SnapshotWriter>(out_dir.string(), MPI_COMM_WORLD,
+                                                 checkpoint ? SnapshotWriter::Series::continued
+                                                            : SnapshotWriter::Series::fresh);
+  auto checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints,
+                                                        MPI_COMM_WORLD);
+  install_stop_signal_handlers();
+  const std::size_t first_stage =
+      checkpoint ? static_cast<std::size_t>(checkpoint->extras.numbers.at("stage")) : 0;
   RunSummary summary;
   summary.output_directory = out_dir.string();
   summary.timestep = dt;
   try {
-    for (std::size_t s = 0; s < config.stages.size(); ++s) {
+    for (std::size_t s = first_stage; s < config.stages.size(); ++s) {
       const StageConfig& stage = config.stages[s];
-      std::printf("stage %zu/%zu: %s, %lld steps\n", s + 1, config.stages.size(), stage.type.c_str(),
-                  static_cast<long long>(stage.steps));
-      if (stage.friction) {
+      const bool resuming = checkpoint && s == first_stage;
+      const std::int64_t stage_first_step =
+          resuming ? static_cast<std::int64_t>(checkpoint->extras.numbers.at("stage_first_step"))
+                   : simulation.state().step;
+      std::printf("stage %zu/%zu: %s, %lld steps%s\n", s + 1, config.stages.size(), stage.type.c_str(),
+                  static_cast<long long>(stage.steps), resuming ? " (resumed)" : "");
+      if (stage.friction && !resuming) {
         contacts->set_friction(*stage.friction);
         std::printf("  friction = %g\n", *stage.friction);
       }
@@ -148,6 +191,7 @@ RunSummary run_simulation(const RunConfig& config) {
         IsotropicServoSettings settings;
         settings.servo.target_stress = stage.pressure;
         settings.servo.max_inertial_number = stage.max_inertial_number;
+        settings.servo.settle_inertial_number = stage.settle_inertial_number;
         settings.servo.relaxation = stage.relaxation;
         settings.criteria.stress_tolerance = stage.tolerance;
         settings.criteria.unbalanced_force = stage.unbalanced_force;
@@ -171,11 +215,40 @@ RunSummary run_simulation(const RunConfig& config) {
         return v;
       };
       simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval, thermo_csv,
-                                                           simulation.state().step, stage.steps, true,
-                                                           std::move(columns)));
-      simulation.setup();
-      const std::int64_t taken = simulation.run(stage.steps);
+                                                           stage_first_step, stage.steps, true, std::move(columns)));
+      if (snapshots)
+        simulation.add_module(std::make_shared<SnapshotOutput>(snapshots, config.output.snapshot_interval, contacts));
+      std::shared_ptr<StepModule> stage_module = triaxial ? std::static_pointer_cast<StepModule>(triaxial)
+                                                          : std::static_pointer_cast<StepModule>(servo);
+      const auto extras = [s, stage_first_step, stage_module](const SimulationState&) {
+        CheckpointExtras e;
+        e.numbers["stage"] = static_cast<double>(s);
+        e.numbers["stage_first_step"] = static_cast<double>(stage_first_step);
+        if (stage_module) stage_module->save_state(e.numbers);
+        return e;
+      };
+      if (config.output.checkpoint_interval > 0)
+        simulation.add_module(
+            std::make_shared<CheckpointOutput>(checkpoints, config.output.checkpoint_interval, contacts, extras));
+      simulation.add_module(std::make_shared<StopOnSignal>(MPI_COMM_WORLD));
+      if (resuming) {
+        if (stage_module) stage_module->restore_state(checkpoint->extras.numbers);
+        simulation.resume();  // no force pass: the checkpoint's forces continue the run bitwise
+      } else {
+        simulation.setup();
+      }
+      const std::int64_t remaining = stage.steps - (simulation.state().step - stage_first_step);
+      const std::int64_t taken = simulation.run(remaining);
       summary.steps += taken;
+      const bool out_of_time = triaxial && triaxial->out_of_time();
+      if (stop_requested_on_any_rank(MPI_COMM_WORLD) || out_of_time) {
+        const std::string path = checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
+        std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n",
+                    out_of_time ? "wall-time budget used" : ("stopped by " + stop_signal_name()).c_str(),
+                    path.c_str(), static_cast<long long>(simulation.state().step), out_dir.string().c_str());
+        summary.stopped_early = true;
+        return summary;
+      }
       if (triaxial) {
         const StrainReference ref{simulation.state().box.length, simulation.state().box.volume()};
         const Diagnostics d = measure(simulation.state(), *contacts, sizes, ref, config.material.density, false);

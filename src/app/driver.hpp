@@ -1,5 +1,7 @@
 #pragma once
 //! The run driver: from a validated RunConfig to a finished run (sample, stages, outputs).
+#include <string>
+
 #include "app/config.hpp"
 
 namespace polydem::app {
@@ -8,9 +10,11 @@ struct RunSummary {
   std::string output_directory;
   std::int64_t steps = 0;
   double timestep = 0.0;
+  bool stopped_early = false;  //!< by a signal or a wall-time budget, after writing a checkpoint
 };
 
 //! Everything that can fail on bad input fails before the output directory is touched.
-RunSummary run_simulation(const RunConfig& config);
+//! `restart`: a checkpoint file or an output directory (its newest checkpoint), or empty.
+RunSummary run_simulation(const RunConfig& config, const std::string& restart = "");
 
 }  // namespace polydem::app

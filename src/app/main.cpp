@@ -60,9 +60,11 @@ int main(int argc, char** argv) {
   try {
     std::printf("polydem %s, Kokkos execution space %s\n", POLYDEM_VERSION,
                 polydem::ExecSpace::name());
-    const auto summary = polydem::app::run_simulation(config);
-    std::printf("done: %lld steps, dt = %.6e s; outputs in %s/ (initial.data, thermo.csv, final.data)\n",
-                static_cast<long long>(summary.steps), summary.timestep, summary.output_directory.c_str());
+    const auto summary = polydem::app::run_simulation(config, options->restart);
+    if (!summary.stopped_early)
+      std::printf("done: %lld steps, dt = %.6e s; outputs in %s/ (initial.data, thermo.csv, final.data, "
+                  "snapshots and checkpoints if asked)\n",
+                  static_cast<long long>(summary.steps), summary.timestep, summary.output_directory.c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "polydem: error: %s\n", e.what());
     status = 1;

@@ -18,6 +18,10 @@ void Simulation::setup() {
   compute_forces(ForcePass::setup);
 }
 
+void Simulation::resume() {
+  for (auto& m : modules_) m->resume(state_);
+}
+
 std::int64_t Simulation::run(std::int64_t steps) {
   Particles& particles = state_.particles;
   const double dt = state_.timestep;

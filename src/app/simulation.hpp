@@ -2,6 +2,7 @@
 //! The time-step loop. It reads like the algorithm; everything else plugs in as a StepModule
 //! (neighbor search, contact forces, servos, outputs) without editing the loop.
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +35,12 @@ class StepModule {
   virtual void compute_forces(SimulationState&, ForcePass) {}  //!< accumulate force and torque
   virtual void end_of_step(SimulationState&) {}      //!< after the final kick: servos, diagnostics, output
   virtual bool stop_requested(const SimulationState&) const { return false; }
+  //! Continuing from a checkpoint: like setup() but without touching any state the checkpoint
+  //! restored (no force pass happens either, so the run continues bitwise).
+  virtual void resume(SimulationState&) {}
+  //! Module state a checkpoint must carry (servo integrators, reference lengths), by name.
+  virtual void save_state(std::map<std::string, double>&) const {}
+  virtual void restore_state(const std::map<std::string, double>&) {}
 };
 
 class Simulation {
@@ -49,6 +56,8 @@ class Simulation {
 
   //! Forces for the current positions (called once before a run so that the first kick is right).
   void setup();
+  //! Before continuing a checkpointed run: modules' resume() only; forces come from the checkpoint.
+  void resume();
   //! Advance `steps` steps (fewer if a module asks to stop); returns the steps taken.
   std::int64_t run(std::int64_t steps);
 

@@ -21,6 +21,8 @@ void IsotropicServo::control(SimulationState& state) {
   const double p = (sums.force_branch[0][0] + sums.force_branch[1][1] + sums.force_branch[2][2]) / (3.0 * volume);
   const double stiffness = sums.stiffness_branch2 / (3.0 * volume);
   const double max_rate = physics::servo_max_strain_rate(settings_.servo, settings_.density, settings_.sizes.d_max);
+  const double settle_rate =
+      physics::servo_settle_strain_rate(settings_.servo, settings_.density, settings_.sizes.d_max);
   double rate = -max_rate;
   if (stiffness > 0.0) {
     const double longest = std::max({state.box.length[0], state.box.length[1], state.box.length[2]});
@@ -28,7 +30,7 @@ void IsotropicServo::control(SimulationState& state) {
     // value (or a dense guess before the first check) is good enough.
     const double phi = last_.solid_fraction > 0.0 ? last_.solid_fraction : 0.6;
     const double tau = physics::servo_relaxation_time(settings_.servo, stiffness, phi, settings_.density, longest);
-    rate = physics::servo_strain_rate(settings_.servo, p, stiffness, tau, max_rate);
+    rate = physics::servo_strain_rate(settings_.servo, p, stiffness, tau, max_rate, settle_rate);
   }
   state.box.strain_rate = Vec3{{rate, rate, rate}};
 }

@@ -34,6 +34,12 @@ class IsotropicServo : public StepModule {
   void setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   bool stop_requested(const SimulationState&) const override { return converged_; }
+  void save_state(std::map<std::string, double>& out) const override {
+    out["servo.solid_fraction"] = last_.solid_fraction;
+  }
+  void restore_state(const std::map<std::string, double>& in) override {
+    last_.solid_fraction = in.at("servo.solid_fraction");
+  }
 
   bool converged() const { return converged_; }
   //! The last equilibrium check (for the stage summary).

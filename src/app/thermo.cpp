@@ -53,13 +53,21 @@ ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, s
 }
 
 void ThermoOutput::setup(SimulationState& state) {
+  resume(state);
+  if (state.step == first_step_) write(state);
+}
+
+void ThermoOutput::resume(SimulationState&) {
   start_ = last_progress_ = std::chrono::steady_clock::now();
+  print_header();
+}
+
+void ThermoOutput::print_header() const {
   if (print_) {
     std::printf("%12s %14s %14s %14s %14s", "step", "time", "ke_trans", "ke_rot", "volume");
     for (std::size_t k : terminal_) std::printf(" %14s", extra_.names[k].c_str());
     std::printf("\n");
   }
-  if (state.step == first_step_) write(state);
 }
 
 void ThermoOutput::write(const SimulationState& state) {

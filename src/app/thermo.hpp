@@ -33,9 +33,11 @@ class ThermoOutput : public StepModule {
                std::int64_t stage_steps, bool print, ThermoColumns extra = {});
   std::string name() const override { return "thermo"; }
   void setup(SimulationState& state) override;
+  void resume(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
 
  private:
+  void print_header() const;
   void write(const SimulationState& state);
   std::int64_t interval_, first_step_, stage_steps_;
   bool print_;

@@ -61,6 +61,26 @@ void TriaxialLoading::control(SimulationState& state) {
   box.strain_rate = rate;
 }
 
+void TriaxialLoading::resume(SimulationState&) { start_ = std::chrono::steady_clock::now(); }
+
+void TriaxialLoading::save_state(std::map<std::string, double>& out) const {
+  out["triaxial.reference_z"] = reference_z_;
+  out["triaxial.integral_x"] = integral_rate_[0];
+  out["triaxial.integral_y"] = integral_rate_[1];
+  out["triaxial.quality_samples"] = quality_.samples;
+  out["triaxial.quality_sum_squares"] = quality_.sum_squares;
+  out["triaxial.quality_max"] = quality_.max_error;
+}
+
+void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
+  reference_z_ = in.at("triaxial.reference_z");
+  integral_rate_[0] = in.at("triaxial.integral_x");
+  integral_rate_[1] = in.at("triaxial.integral_y");
+  quality_.samples = in.at("triaxial.quality_samples");
+  quality_.sum_squares = in.at("triaxial.quality_sum_squares");
+  quality_.max_error = in.at("triaxial.quality_max");
+}
+
 void TriaxialLoading::end_of_step(SimulationState& state) {
   if (state.step % settings_.control_interval == 0) control(state);
 }

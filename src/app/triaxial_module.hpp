@@ -46,6 +46,9 @@ class TriaxialLoading : public StepModule {
   void setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   bool stop_requested(const SimulationState& state) const override;
+  void resume(SimulationState& state) override;
+  void save_state(std::map<std::string, double>& out) const override;
+  void restore_state(const std::map<std::string, double>& in) override;
 
   const ServoQuality& quality() const { return quality_; }
   double axial_strain(const SimulationState& state) const { return -std::log(state.box.length[2] / reference_z_); }

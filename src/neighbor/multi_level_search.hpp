@@ -33,11 +33,14 @@ class MultiLevelSearch final : public NeighborSearch {
   //! counts it did not need to try).
   const std::vector<double>& automatic_costs() const { return auto_costs_; }
 
+  //! Builds with the given levels. Public only because nvcc refuses extended device lambdas in
+  //! private member functions.
+  void build_with(const SizeLevels& levels, const Particles& particles, const PeriodicBox& box, double skin,
+                  NeighborList& list);
+
  private:
   SizeLevels levels_for(const Particles& particles, double skin, int count) const;
   void choose_level_count(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list);
-  void build_with(const SizeLevels& levels, const Particles& particles, const PeriodicBox& box, double skin,
-                  NeighborList& list);
 
   LevelSpec spec_;
   std::string method_;

@@ -41,6 +41,10 @@ struct ContactSumFunctor {
   KOKKOS_INLINE_FUNCTION void init(double* sum) const {
     for (int k = 0; k < contact_sum_count; ++k) sum[k] = 0.0;
   }
+  // Kokkos 3.4 joins through volatile references, 4.x without: both overloads.
+  KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
+    for (int k = 0; k < contact_sum_count; ++k) dst[k] += src[k];
+  }
   KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
     for (int k = 0; k < contact_sum_count; ++k) dst[k] += src[k];
   }
@@ -71,6 +75,10 @@ struct ConnectivityFunctor {
   }
   KOKKOS_INLINE_FUNCTION void init(double* sum) const {
     for (int k = 0; k < connectivity_count; ++k) sum[k] = 0.0;
+  }
+  // Kokkos 3.4 joins through volatile references, 4.x without: both overloads.
+  KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
+    for (int k = 0; k < connectivity_count; ++k) dst[k] += src[k];
   }
   KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
     for (int k = 0; k < connectivity_count; ++k) dst[k] += src[k];
