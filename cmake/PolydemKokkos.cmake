@@ -1,6 +1,11 @@
 # Kokkos: a user's own install first (Kokkos_ROOT, 3.4 or 4.x); otherwise build Kokkos 3.4.01
 # from Debian's trilinos 13.2.0 source package into the build tree and use that.
-find_package(Kokkos 3.4 CONFIG QUIET)
+# No version in the call: Kokkos' package version file accepts only its own major version, so
+# `find_package(Kokkos 3.4)` would turn a user's 4.x away. The minimum is checked below instead.
+find_package(Kokkos CONFIG QUIET)
+if(Kokkos_FOUND AND Kokkos_VERSION VERSION_LESS 3.4)
+  message(FATAL_ERROR "polydem needs Kokkos >= 3.4; found ${Kokkos_VERSION} at ${Kokkos_DIR}")
+endif()
 if(NOT Kokkos_FOUND)
   if(POLYDEM_BACKEND STREQUAL "cuda")
     message(FATAL_ERROR "POLYDEM_BACKEND=cuda but no Kokkos found at ${POLYDEM_KOKKOS_PREFIX}")
@@ -12,6 +17,6 @@ if(NOT Kokkos_FOUND)
   if(NOT _kk_rc EQUAL 0)
     message(FATAL_ERROR "building Kokkos from the trilinos source package failed")
   endif()
-  find_package(Kokkos 3.4 CONFIG REQUIRED PATHS ${POLYDEM_KOKKOS_PREFIX} NO_DEFAULT_PATH)
+  find_package(Kokkos CONFIG REQUIRED PATHS ${POLYDEM_KOKKOS_PREFIX} NO_DEFAULT_PATH)
 endif()
 message(STATUS "polydem: Kokkos ${Kokkos_VERSION} from ${Kokkos_DIR}")

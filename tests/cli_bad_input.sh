@@ -24,13 +24,14 @@ set +e; msg=$("$exe" typo.toml 2>&1); rc=$?; set -e
 
 "$exe" "$src/inputs/demo.toml" --check | grep -q "input is valid"
 "$exe" --version | grep -q "polydem"
-"$exe" "$src/inputs/demo.toml" --set stage.1.steps=20 --set sample.particles=200 --set output.directory='"o"' --threads 1 > run.log
+quick="$src/tests/decks/quick.toml"
+"$exe" "$quick" --set stage.1.steps=20 --set sample.particles=200 --set output.directory='"o"' --threads 1 > run.log
 grep -q "outputs in o" run.log
 for f in o/initial.data o/final.data o/thermo.csv; do [ -s "$f" ] || { echo "missing $f"; exit 1; }; done
 ls o | grep -q tmp && { echo "temporary file left behind"; exit 1; }
 # Auto time step printed; a two-stage run switches friction; the per-particle dump has a header and
 # step 0, rows in id order.
-"$exe" "$src/inputs/demo.toml" --set sample.particles=300 --set stage.1.steps=30 --set stage.2.steps=20 \
+"$exe" "$quick" --set sample.particles=300 --set stage.1.steps=30 --set stage.2.steps=20 \
   --set output.dump=25 --set output.directory='"d"' --threads 1 > two.log
 grep -q "timestep: auto, dt = 0.1 sqrt(m_min / K_max)" two.log || { echo "auto dt not printed"; exit 1; }
 grep -q "friction = 0.3" two.log || { echo "stage friction not applied"; exit 1; }
@@ -42,7 +43,7 @@ head -1 d/dump_0.csv | grep -q "^id,position_x,position_y,position_z,velocity_x"
 # Safety stop: a time step far above the automatic one under fast compression blows overlaps up;
 # the run stops (status 1) naming the particles and the step, after writing the state file.
 set +e
-msg=$("$exe" "$src/inputs/demo.toml" --set sample.particles=300 --set stage.1.steps=4000 \
+msg=$("$exe" "$quick" --set sample.particles=300 --set stage.1.steps=4000 \
   --set 'stage.1.strain_rate=[-3e4,-3e4,-3e4]' --set run.timestep=2e-8 --set run.check_interval=10 \
   --set output.directory='"s"' --threads 1 2>&1); rc=$?
 set -e

@@ -37,16 +37,18 @@ TEST(Config, DemoDeckReads) {
   const RunConfig c = read_config(doc);
   EXPECT_DOUBLE_EQ(c.material.shear_modulus, 29e9);
   EXPECT_EQ(c.sample.psd, "log-linear");
-  EXPECT_EQ(c.sample.particles, 2000);
+  EXPECT_EQ(c.sample.particles, 1000);
   EXPECT_FALSE(c.timestep.has_value());
-  ASSERT_EQ(c.stages.size(), 2u);
-  EXPECT_EQ(c.stages[0].type, "run");
+  ASSERT_EQ(c.stages.size(), 3u);
+  EXPECT_EQ(c.stages[0].type, "isotropic");
+  EXPECT_EQ(c.stages[2].type, "triaxial");
+  EXPECT_DOUBLE_EQ(c.stages[2].inertial_number, 1e-3);
 }
 
 TEST(Config, OverridesApply) {
   auto doc = InputDocument::parse_string(demo_text(), "demo.toml");
   doc.apply_override("sample.particles=123");
-  doc.apply_override("stage.1.steps=7");
+  doc.apply_override("stage.1.max_steps=7");
   doc.apply_override("run.timestep=1e-9");
   const RunConfig c = read_config(doc);
   EXPECT_EQ(c.sample.particles, 123);
@@ -81,8 +83,8 @@ TEST(Config, EveryClassOfBadInputIsNamed) {
   EXPECT_THAT(e, HasSubstr("shear_modulus"));
   EXPECT_THAT(e, HasSubstr("deck.toml"));
   // unknown stage key inside [[stage]]
-  e = error_for(deck, {"stage.1.stepz=3"});
-  EXPECT_THAT(e, HasSubstr("did you mean 'steps'"));
+  e = error_for(deck, {"stage.1.max_step=3"});
+  EXPECT_THAT(e, HasSubstr("did you mean 'max_steps'"));
   // mono with size ratio
   e = error_for(deck, {"sample.psd=\"mono\""});
   EXPECT_THAT(e, HasSubstr("size_ratio"));

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 
 #include "app/sample.hpp"
 
@@ -67,4 +69,52 @@ TEST(Sample, CloudIsNonTouchingAndReproducible) {
   s.seed = 43;
   const GeneratedSample c = generate_random_cloud(s, 2650.0);
   EXPECT_NE(a.particles.position[0][0], c.particles.position[0][0]);
+}
+
+TEST(Sample, GradingCurveIsReproducedByVolume) {
+  // A gap-graded curve (fractions of solid volume passing each diameter).
+  const GradingCurve curve{{0.1e-3, 0.2e-3, 0.5e-3, 1.0e-3}, {0.0, 0.3, 0.5, 1.0}};
+  const auto d = sample_diameters(curve, 30000, 9);
+  double total = 0.0;
+  for (double x : d) total += x * x * x;
+  for (std::size_t k = 0; k < curve.diameter.size(); ++k) {
+    double passing = 0.0;
+    for (double x : d)
+      if (x <= curve.diameter[k] * (1 + 1e-12)) passing += x * x * x;
+    EXPECT_NEAR(passing / total, curve.passing[k], 5e-3) << "at d = " << curve.diameter[k];
+  }
+  // Between the points the volume CDF is linear in log d: check at a midpoint.
+  const double mid = std::sqrt(0.2e-3 * 0.5e-3);
+  double below = 0.0;
+  for (double x : d)
+    if (x <= mid) below += x * x * x;
+  EXPECT_NEAR(below / total, 0.4, 5e-3);
+}
+
+TEST(Sample, GradingCurveFileAndErrors) {
+  const std::string path = "grading_test.csv";
+  {
+    std::ofstream f(path);
+    f << "# diameter (m), passing\n1e-4, 0\n1e-3, 1\n";
+  }
+  const GradingCurve c = read_grading_curve(path);
+  ASSERT_EQ(c.diameter.size(), 2u);
+  // Two points, log-linear between: the same distribution as the "log-linear" family.
+  const auto a = sample_diameters(c, 5000, 1);
+  const auto b = sample_diameters("log-linear", 10.0, 1e-3, 5000, 1);
+  std::vector<double> sa = a, sb = b;
+  std::sort(sa.begin(), sa.end());
+  std::sort(sb.begin(), sb.end());
+  for (std::size_t i = 0; i < sa.size(); i += 500) EXPECT_NEAR(sa[i] / sb[i], 1.0, 2e-3) << i;
+  {
+    std::ofstream f(path);
+    f << "1e-4 0\n5e-5 1\n";
+  }
+  try {
+    read_grading_curve(path);
+    FAIL() << "decreasing diameters accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+  }
+  std::remove(path.c_str());
 }

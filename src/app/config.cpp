@@ -4,6 +4,7 @@
 
 #include "app/dump_output.hpp"
 #include "app/input_reader.hpp"
+#include "app/sample.hpp"
 
 namespace polydem::app {
 
@@ -27,9 +28,37 @@ void read_sample(TableReader t, SampleConfig& s) {
     else
       t.declare("frozen_types");
   } else {
-    s.psd = t.choice("psd", {"mono", "log-linear", "linear"}, s.psd);
-    s.size_ratio = t.real("size_ratio", RealRange{1.0, 1e4, true, true}, s.psd == "mono" ? 1.0 : 5.0);
-    s.d_max = t.real("d_max", RealRange::open(0.0, 1e3), "m");
+    s.psd = t.choice("psd", {"mono", "log-linear", "linear", "curve"}, s.psd);
+    if (s.psd == "curve") {
+      // A grading curve, given inline (two lists) or as a file of "diameter passing" rows.
+      GradingCurve curve;
+      if (t.has("grading_file")) {
+        const std::string path = t.string("grading_file");
+        try {
+          curve = read_grading_curve(path);
+        } catch (const std::runtime_error& e) {
+          throw InputError(t.where("grading_file") + ": [sample] grading_file: " + e.what());
+        }
+        t.declare("grading_diameters");
+        t.declare("grading_passing");
+      } else {
+        curve.diameter = t.real_list("grading_diameters", RealRange::open(0.0, 1e3), "m");
+        curve.passing = t.real_list("grading_passing", RealRange::closed(0.0, 1.0));
+        t.declare("grading_file");
+        try {
+          check_grading_curve(curve);
+        } catch (const std::invalid_argument& e) {
+          throw InputError(t.where("grading_passing") + ": [sample] " + e.what());
+        }
+      }
+      s.grading_diameter = curve.diameter;
+      s.grading_passing = curve.passing;
+      s.d_max = curve.diameter.back();
+      s.size_ratio = curve.diameter.back() / curve.diameter.front();
+    } else {
+      s.size_ratio = t.real("size_ratio", RealRange{1.0, 1e4, true, true}, s.psd == "mono" ? 1.0 : 5.0);
+      s.d_max = t.real("d_max", RealRange::open(0.0, 1e3), "m");
+    }
     s.particles = t.integer("particles", IntRange{1, 2'000'000'000});
     s.seed = static_cast<std::uint64_t>(t.integer("seed", IntRange{0, INT64_MAX}, 1));
     s.solid_fraction = t.real("solid_fraction", RealRange{0.0, 0.3, false, true}, s.solid_fraction);

@@ -22,7 +22,10 @@ struct MaterialConfig {
 
 struct SampleConfig {
   std::string file;              //!< LAMMPS data file to read; empty = generate a random cloud
-  std::string psd = "log-linear";  //!< mono | log-linear | linear
+  std::string psd = "log-linear";  //!< mono | log-linear | linear | curve
+  //! psd = "curve": grading points (diameter m, fraction of volume passing), from `grading` or
+  //! `grading_file`.
+  std::vector<double> grading_diameter, grading_passing;
   double size_ratio = 1.0;       //!< χ = d_max / d_min
   double d_max = 1e-3;           //!< largest diameter (m)
   std::int64_t particles = 1000;

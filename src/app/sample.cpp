@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <numeric>
 #include <random>
 #include <stdexcept>
@@ -32,8 +34,85 @@ std::vector<double> sample_diameters(const std::string& psd, double size_ratio, 
   return d;
 }
 
+void check_grading_curve(const GradingCurve& c) {
+  if (c.diameter.size() < 2 || c.diameter.size() != c.passing.size())
+    throw std::invalid_argument("a grading curve needs at least two (diameter, passing) points");
+  for (std::size_t k = 0; k < c.diameter.size(); ++k) {
+    if (!(c.diameter[k] > 0.0)) throw std::invalid_argument("grading curve: diameters must be positive");
+    if (k > 0 && !(c.diameter[k] > c.diameter[k - 1]))
+      throw std::invalid_argument("grading curve: diameters must increase");
+    if (k > 0 && c.passing[k] < c.passing[k - 1])
+      throw std::invalid_argument("grading curve: passing fractions must not decrease");
+  }
+  if (c.passing.front() < 0.0 || c.passing.back() != 1.0)
+    throw std::invalid_argument("grading curve: passing fractions must run from >= 0 to exactly 1");
+}
+
+std::vector<double> sample_diameters(const GradingCurve& c, std::int64_t count, std::uint64_t seed) {
+  check_grading_curve(c);
+  // Number CDF on a fine log grid: dN ∝ dV / d³, dV from the piecewise log-linear volume CDF. The
+  // first point's passing fraction (material finer than the smallest diameter) goes to it.
+  const int cells = 20000;
+  const double log_lo = std::log(c.diameter.front()), log_hi = std::log(c.diameter.back());
+  std::vector<double> grid(cells + 1), number(cells + 1, 0.0);
+  auto volume_cdf = [&c](double d) {
+    std::size_t k = 1;
+    while (k + 1 < c.diameter.size() && d > c.diameter[k]) ++k;
+    const double t = std::log(d / c.diameter[k - 1]) / std::log(c.diameter[k] / c.diameter[k - 1]);
+    return c.passing[k - 1] + std::clamp(t, 0.0, 1.0) * (c.passing[k] - c.passing[k - 1]);
+  };
+  for (int i = 0; i <= cells; ++i) grid[i] = std::exp(log_lo + (log_hi - log_lo) * i / cells);
+  number[0] = c.passing.front() / std::pow(grid[0], 3);
+  for (int i = 1; i <= cells; ++i) {
+    const double d_mid = std::sqrt(grid[i - 1] * grid[i]);
+    number[i] = number[i - 1] + (volume_cdf(grid[i]) - volume_cdf(grid[i - 1])) / std::pow(d_mid, 3);
+  }
+  std::vector<double> d(static_cast<std::size_t>(count));
+  for (std::int64_t n = 0; n < count; ++n) {
+    const double target = (static_cast<double>(n) + 0.5) / static_cast<double>(count) * number[cells];
+    const auto it = std::lower_bound(number.begin(), number.end(), target);
+    const std::size_t i = static_cast<std::size_t>(it - number.begin());
+    if (i == 0) {
+      d[static_cast<std::size_t>(n)] = grid[0];
+    } else {  // interpolate in log d within the cell
+      const double f = (target - number[i - 1]) / (number[i] - number[i - 1]);
+      d[static_cast<std::size_t>(n)] = grid[i - 1] * std::pow(grid[i] / grid[i - 1], f);
+    }
+  }
+  std::mt19937_64 rng(seed);
+  std::shuffle(d.begin(), d.end(), rng);
+  return d;
+}
+
+GradingCurve read_grading_curve(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open grading curve file '" + path + "'");
+  GradingCurve c;
+  std::string line;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.erase(hash);
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream ls(line);
+    double d, passing;
+    if (!(ls >> d)) continue;  // blank or comment
+    if (!(ls >> passing))
+      throw std::runtime_error(path + ":" + std::to_string(line_no) + ": expected 'diameter passing'");
+    c.diameter.push_back(d);
+    c.passing.push_back(passing);
+  }
+  try {
+    check_grading_curve(c);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(path + ": " + e.what());
+  }
+  return c;
+}
+
 GeneratedSample generate_random_cloud(const SampleConfig& s, double density) {
-  std::vector<double> diameter = sample_diameters(s.psd, s.size_ratio, s.d_max, s.particles, s.seed);
+  std::vector<double> diameter =
+      s.psd == "curve" ? sample_diameters(GradingCurve{s.grading_diameter, s.grading_passing}, s.particles, s.seed)
+                       : sample_diameters(s.psd, s.size_ratio, s.d_max, s.particles, s.seed);
   double solid_volume = 0.0;
   for (double d : diameter) solid_volume += pi / 6.0 * d * d * d;
   const double side = std::cbrt(solid_volume / s.solid_fraction);

@@ -20,6 +20,25 @@ namespace polydem::app {
 std::vector<double> sample_diameters(const std::string& psd, double size_ratio, double d_max,
                                      std::int64_t count, std::uint64_t seed);
 
+//! A grading curve: diameters (m, ascending) and the fraction of solid volume in particles no
+//! larger than each (the "percent passing" of a sieve analysis, as a fraction, ascending to 1).
+struct GradingCurve {
+  std::vector<double> diameter, passing;
+};
+
+//! Diameters for `count` particles following a grading curve: the volume CDF is interpolated
+//! linearly in log d between the points, turned into a number density (volume density / d³) on a
+//! fine log grid, and sampled by stratified inverse CDF, then shuffled (seeded).
+std::vector<double> sample_diameters(const GradingCurve& curve, std::int64_t count, std::uint64_t seed);
+
+//! Reads a grading curve from a CSV/whitespace file of "diameter passing" rows ('#' comments).
+//! Throws std::runtime_error naming the file and line.
+GradingCurve read_grading_curve(const std::string& path);
+
+//! Throws std::invalid_argument unless diameters are positive and increasing and `passing`
+//! increases from >= 0 to exactly 1.
+void check_grading_curve(const GradingCurve& curve);
+
 struct GeneratedSample {
   PeriodicBox box;
   HostParticles particles;
