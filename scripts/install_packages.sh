@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(cmake ninja-build g++ make pkg-config dpkg-dev xz-utils patch
           libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
-          libeigen3-dev libtomlplusplus-dev libcli11-dev libgtest-dev
+          libeigen3-dev libtomlplusplus-dev libcli11-dev libgtest-dev libgmock-dev
           python3 python3-numpy python3-matplotlib python3-h5py lammps)
 
 sudo_cmd=()
