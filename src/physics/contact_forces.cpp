@@ -246,7 +246,7 @@ Kokkos::View<int*, MemSpace> ContactForces::contact_counts(const Particles& p, c
         for (int a = reverse_offsets(i); a < reverse_offsets(i + 1); ++a) {
           const int s = reverse_slots(a);
           int row = 0;  // the owner row of slot s: binary search in offsets
-          int lo = 0, hi = particles.size() > 0 ? static_cast<int>(offsets.extent(0)) - 1 : 0;
+          int lo = 0, hi = static_cast<int>(offsets.extent(0)) - 1;
           while (hi - lo > 1) {
             const int mid = (lo + hi) / 2;
             if (offsets(mid) <= s) lo = mid;
