@@ -312,7 +312,7 @@ std::string lammps_input(double dt, double skin) {
 }
 
 std::string make_work_directory() {
-  std::string templ = (std::filesystem::temp_directory_path() / "polydem_lammps_peer_XXXXXX").string();
+  std::string templ = (std::filesystem::temp_directory_path() / ("polydem_lammps_peer_" + std::string(6, 'X'))).string();  // mkdtemp template
   if (!mkdtemp(templ.data())) return "";
   return templ;
 }
