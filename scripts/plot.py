@@ -103,12 +103,17 @@ def plot_thermo(run_dir, out_dir, written):
         print("plot.py: thermo.csv has no eps_1 column: skipping Figures 6-8 (stress ratio, "
               "volumetric strain, Z_mech against axial strain)")
         return
+    # Strains are measured from the start of each stage: Figures 6-8 show the last stage (the
+    # shear, in the paper's protocol), not the compression before it.
+    rows = np.ones(len(strain), dtype=bool)
+    if "stage" in data and len(data["stage"]) == len(strain):
+        rows = data["stage"] == data["stage"][-1]
     for column, label, name, scale in STRAIN_FIGURES:
         if column not in data:
             print(f"plot.py: thermo.csv has no {column} column: skipping {name}")
             continue
         fig, ax = plt.subplots(figsize=(5.5, 4))
-        ax.plot(100.0 * strain, scale * data[column], lw=1.4)
+        ax.plot(100.0 * strain[rows], scale * data[column][rows], lw=1.4)
         ax.set_xlabel(r"axial strain $\varepsilon_1$ (%)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
