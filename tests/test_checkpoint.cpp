@@ -17,6 +17,7 @@
 #include <random>
 #include <thread>
 
+#include "packing_fixture.hpp"
 #include "app/checkpoint.hpp"
 #include "app/sample.hpp"
 #include "app/signals.hpp"
@@ -42,31 +43,6 @@ app::ContactSettings gas_settings(int levels) {
   settings.skin = 0.02e-3;
   settings.max_overlap_ratio = 1.0;
   return settings;
-}
-
-//! A frictional granular gas under box shear (as in test_contact_history): contacts form, slide
-//! and break, the list is rebuilt and the particles re-sorted throughout.
-app::SimulationState gas_state() {
-  app::SampleConfig sample;
-  sample.psd = "log-linear";
-  sample.size_ratio = 5.0;
-  sample.d_max = 1e-3;
-  sample.particles = 1000;
-  sample.seed = 8;
-  sample.solid_fraction = 0.3;
-  app::GeneratedSample g = app::generate_random_cloud(sample, 2650.0);
-  std::mt19937_64 rng(2);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  for (std::size_t i = 0; i < g.particles.size(); ++i) {
-    g.particles.velocity[i] = Vec3{{5.0 * n01(rng), 5.0 * n01(rng), 5.0 * n01(rng)}};
-    g.particles.angular_velocity[i] = Vec3{{2e3 * n01(rng), 2e3 * n01(rng), 2e3 * n01(rng)}};
-  }
-  app::SimulationState s;
-  s.box = g.box;
-  s.box.strain_rate = Vec3{{-20.0, 10.0, 10.0}};
-  s.timestep = 5e-9;
-  s.particles.copy_from_host(g.particles);
-  return s;
 }
 
 struct GasRun {

@@ -110,26 +110,7 @@ namespace {
 //! history transfer. Frictional collisions make and break contacts throughout. Returns the final
 //! state in id order.
 HostParticles run_gas(const std::string& method, int levels, int steps) {
-  app::SampleConfig sample;
-  sample.psd = "log-linear";
-  sample.size_ratio = 5.0;
-  sample.d_max = 1e-3;
-  sample.particles = 1000;
-  sample.seed = 8;
-  sample.solid_fraction = 0.3;
-  app::GeneratedSample g = app::generate_random_cloud(sample, 2650.0);
-  std::mt19937_64 rng(2);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  for (std::size_t i = 0; i < g.particles.size(); ++i) {
-    g.particles.velocity[i] = Vec3{{5.0 * n01(rng), 5.0 * n01(rng), 5.0 * n01(rng)}};
-    g.particles.angular_velocity[i] = Vec3{{2e3 * n01(rng), 2e3 * n01(rng), 2e3 * n01(rng)}};
-  }
-  app::SimulationState s;
-  s.box = g.box;
-  s.box.strain_rate = Vec3{{-20.0, 10.0, 10.0}};  // shear: the affine term of the contacts too
-  s.timestep = 5e-9;
-  s.particles.copy_from_host(g.particles);
-  app::Simulation sim(std::move(s), IntegratorSettings{});
+  app::Simulation sim(gas_state(), IntegratorSettings{});
   app::ContactSettings settings;
   settings.method = method;
   settings.levels = levels;
