@@ -47,6 +47,9 @@ endif()
 add_library(polydem_lib
   src/core/box.cpp
   src/core/particles.cpp
+  src/core/pair_records.cpp
+  src/comm/decomposition.cpp
+  src/comm/ghost_exchange.cpp
   src/core/integrator.cpp
   src/physics/contact_forces.cpp
   src/physics/restitution.cpp

@@ -1,6 +1,9 @@
 #include "app/contact_module.hpp"
 
+#include "app/rank_reduce.hpp"
+
 #include <cstdio>
+#include <limits>
 #include <iostream>
 #include <sstream>
 
@@ -12,22 +15,75 @@ ContactModule::ContactModule(const ContactSettings& settings, const physics::Her
                                              neighbor::LevelSpec{settings.levels, settings.level_diameters})),
       forces_(params) {}
 
+// The rebuild, in the order the pieces depend on each other: the history leaves the old list as
+// records on each pair's carrier; particles go to their owner ranks (records with them) and are
+// sorted for locality (records renumbered); ghosts are appended; the new list is built over
+// owned particles and ghosts and takes each pair's history back from its carrier's records.
 void ContactModule::rebuild(SimulationState& state) {
   Particles& particles = state.particles;
+  PairRecords records = built_ ? forces_.history_records(particles) : PairRecords(0);
+  particles.resize_ghosts(0);
   wrap_positions(state.box, particles.position, particles.size());
+  if (exchange_) {
+    const comm::HaloTable halos =
+        comm::make_halo_table(exchange_->comm(), particles, settings_.skin, settings_.levels, settings_.halo);
+    // The same check on every rank (the table is global), before anything that could wait.
+    neighbor::require_box_fits(state.box, halos.largest());
+    exchange_->set_halos(halos, settings_.skin);
+    exchange_->migrate(particles, state.box, records);
+  }
   const auto order = search_->locality_order(particles, state.box, settings_.skin);
   permute(particles, order);
-  // A new list object: the search may reuse a list's storage, and adopt_list still reads the
-  // previous list (held by forces_) to carry the history over.
+  reorder_carriers(records, order);
+  if (exchange_) exchange_->borders(particles, state.box);
   neighbor::NeighborList list;
   search_->build(particles, state.box, settings_.skin, list);
-  forces_.adopt_list(list, order);
+  forces_.adopt_list(list, particles, records);
   criterion_.record_build(particles, state.box, settings_.skin);
-  if (!built_) {
+  if (!built_ && (!exchange_ || exchange_->decomposition().rank() == 0)) {
     search_->print_levels(std::cout);
+    if (exchange_ && exchange_->decomposition().ranks() > 1)
+      std::cout << "domain: " << exchange_->decomposition().describe() << ", "
+                << (settings_.halo == comm::HaloMode::multi ? "multi" : "single") << "-halo ghosts, rank 0 holds "
+                << particles.size() << " particles and " << particles.ghosts() << " ghosts\n";
     std::cout.flush();
   }
   built_ = true;
+}
+
+physics::ContactSums ContactModule::contact_sums(const SimulationState& state) const {
+  physics::ContactSums sums = physics::contact_sums(forces_, state.particles, state.box);
+  if (exchange_) sum_over_ranks(exchange_->comm(), sums);
+  return sums;
+}
+
+Kokkos::View<int*, MemSpace> ContactModule::contact_counts(const SimulationState& state) const {
+  Kokkos::View<int*, MemSpace> counts = forces_.contact_counts(state.particles, state.box);
+  if (exchange_) exchange_->reverse_sum(counts);
+  Kokkos::resize(counts, state.particles.size());
+  return counts;
+}
+
+physics::ContactCheck ContactModule::global_check(const SimulationState& state) const {
+  physics::ContactCheck c = forces_.check(state.particles, state.box);
+  if (!exchange_ || exchange_->decomposition().ranks() == 1) return c;
+  MPI_Comm comm = exchange_->comm();
+  MPI_Allreduce(MPI_IN_PLACE, &c.contacts, 1, MPI_INT, MPI_SUM, comm);
+  struct {
+    double value;
+    int rank;
+  } worst{c.max_overlap_ratio, exchange_->decomposition().rank()};
+  MPI_Allreduce(MPI_IN_PLACE, &worst, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm);
+  c.max_overlap_ratio = worst.value;
+  long long ids[2] = {static_cast<long long>(c.worst_i), static_cast<long long>(c.worst_j)};
+  MPI_Bcast(ids, 2, MPI_LONG_LONG, worst.rank, comm);
+  c.worst_i = ids[0];
+  c.worst_j = ids[1];
+  long long bad = c.finite ? std::numeric_limits<long long>::max() : static_cast<long long>(c.non_finite_id);
+  MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_LONG_LONG, MPI_MIN, comm);
+  c.finite = bad == std::numeric_limits<long long>::max();
+  c.non_finite_id = c.finite ? -1 : bad;
+  return c;
 }
 
 void ContactModule::restore(const neighbor::NeighborList& list, const physics::SlotVectorView& history,
@@ -42,11 +98,15 @@ void ContactModule::setup(SimulationState& state) {
 }
 
 void ContactModule::pre_force(SimulationState& state) {
-  if (!built_ || criterion_.needs_rebuild(state.particles, state.box)) rebuild(state);
+  bool rebuild_now = !built_ || criterion_.needs_rebuild(state.particles, state.box);
+  if (exchange_) rebuild_now = any_rank(exchange_->comm(), rebuild_now);  // every rank rebuilds together
+  if (rebuild_now) rebuild(state);
+  else if (exchange_) exchange_->forward(state.particles);
 }
 
 void ContactModule::compute_forces(SimulationState& state, ForcePass pass) {
   forces_.compute(state.particles, state.box, state.timestep, pass == ForcePass::step);
+  if (exchange_) exchange_->reverse_forces(state.particles);
 }
 
 void ContactModule::end_of_step(SimulationState& state) {
@@ -54,7 +114,7 @@ void ContactModule::end_of_step(SimulationState& state) {
 }
 
 void ContactModule::check_safety(const SimulationState& state) const {
-  const physics::ContactCheck c = forces_.check(state.particles, state.box);
+  const physics::ContactCheck c = global_check(state);
   std::ostringstream why;
   if (!c.finite)
     why << "step " << state.step << ": non-finite position, velocity or force of particle id "

@@ -8,9 +8,11 @@
 #include <vector>
 
 #include "app/simulation.hpp"
+#include "comm/ghost_exchange.hpp"
 #include "neighbor/neighbor_search.hpp"
 #include "neighbor/rebuild_criterion.hpp"
 #include "physics/contact_forces.hpp"
+#include "physics/contact_statistics.hpp"
 
 namespace polydem::app {
 
@@ -26,6 +28,7 @@ struct ContactSettings {
   double skin = 0.0;              //!< Verlet skin (m)
   double max_overlap_ratio = 0.05;  //!< stop when δ / min(r_i, r_j) exceeds this
   std::int64_t check_interval = 100;  //!< steps between safety checks
+  comm::HaloMode halo = comm::HaloMode::multi;  //!< ghost halos per size level, or one for all
 };
 
 class ContactModule : public StepModule {
@@ -37,6 +40,18 @@ class ContactModule : public StepModule {
   void pre_force(SimulationState& state) override;
   void compute_forces(SimulationState& state, ForcePass pass) override;
   void end_of_step(SimulationState& state) override;
+
+  //! Run on several ranks: migration, ghosts and reverse forces through `exchange` at every
+  //! rebuild and step. Without one, this process holds every particle (no ghosts).
+  void set_exchange(std::shared_ptr<comm::GhostExchange> exchange) { exchange_ = std::move(exchange); }
+  const comm::GhostExchange* exchange() const { return exchange_.get(); }
+
+  //! Sums over the contacts of every rank (each pair is stored on exactly one).
+  physics::ContactSums contact_sums(const SimulationState& state) const;
+  //! Contacts per owned particle, including those stored on other ranks (size: owned particles).
+  Kokkos::View<int*, MemSpace> contact_counts(const SimulationState& state) const;
+  //! Contacts, the largest overlap ratio and finiteness over every rank.
+  physics::ContactCheck global_check(const SimulationState& state) const;
 
   void set_friction(double friction) { forces_.set_friction(friction); }
   physics::ContactForces& forces() { return forces_; }
@@ -63,6 +78,7 @@ class ContactModule : public StepModule {
   std::unique_ptr<neighbor::NeighborSearch> search_;
   neighbor::RebuildCriterion criterion_;
   physics::ContactForces forces_;
+  std::shared_ptr<comm::GhostExchange> exchange_;
   bool built_ = false;
 };
 

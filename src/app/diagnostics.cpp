@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "app/rank_reduce.hpp"
 #include "app/thermo.hpp"
 #include "physics/contact_statistics.hpp"
 
@@ -76,21 +77,25 @@ Diagnostics measure(const SimulationState& state, const ContactModule& contacts,
   const Particles& particles = state.particles;
   const PeriodicBox& box = state.box;
   const double volume = box.volume();
-  const physics::ContactForces& forces = contacts.forces();
-  const physics::ContactSums sums = physics::contact_sums(forces, particles, box);
-  const auto counts = forces.contact_counts(particles, box);
-  const physics::ConnectivitySums conn = physics::connectivity_sums(counts, particles);
+  // Every sum below is this rank's part, completed over the ranks (state.comm).
+  const physics::ContactSums sums = contacts.contact_sums(state);
+  const auto counts = contacts.contact_counts(state);
+  physics::ConnectivitySums conn = physics::connectivity_sums(counts, particles);
+  sum_over_ranks(state.comm, conn);
 
-  double kinetic[9] = {};
+  struct {
+    double value[9] = {};
+  } kinetic;
   if (kinetic_stress) {
     KineticFunctor k{9, particles.velocity, particles.mass};
     Kokkos::parallel_reduce("polydem::kinetic_stress", Kokkos::RangePolicy<ExecSpace>(0, particles.size()), k,
-                            kinetic);
+                            kinetic.value);
+    sum_over_ranks(state.comm, kinetic);
   }
   Eigen::Matrix3d sigma;
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b)
-      sigma(a, b) = (0.5 * (sums.force_branch[a][b] + sums.force_branch[b][a]) + kinetic[3 * a + b]) / volume;
+      sigma(a, b) = (0.5 * (sums.force_branch[a][b] + sums.force_branch[b][a]) + kinetic.value[3 * a + b]) / volume;
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) d.stress[a][b] = sigma(a, b);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(sigma, Eigen::EigenvaluesOnly);
@@ -106,19 +111,21 @@ Diagnostics measure(const SimulationState& state, const ContactModule& contacts,
 
   d.axial_strain = -std::log(box.length[2] / reference.length[2]);
   d.volumetric_strain = -std::log(volume / reference.volume);
-  d.solid_fraction = solid_volume(particles) / volume;
+  double solid = solid_volume(particles);
+  sum_over_ranks(state.comm, solid);
+  d.solid_fraction = solid / volume;
   d.contacts = sums.contacts;
   d.coordination = conn.particles > 0 ? 2.0 * sums.contacts / conn.particles : 0.0;
   const double load_bearing = conn.particles - conn.with_0 - conn.with_1;
   d.mechanical_coordination = load_bearing > 0 ? (2.0 * sums.contacts - conn.with_1) / load_bearing : 0.0;
   d.non_rattler_fraction = conn.particles > 0 ? conn.at_least_4 / conn.particles : 0.0;
-  const ThermoValues energy = compute_thermo(particles);
+  const ThermoValues energy = compute_thermo(particles, state.comm);
   d.kinetic_energy = energy.kinetic_translational + energy.kinetic_rotational;
   const double touching = conn.particles - conn.with_0;
   d.unbalanced_force = (sums.force > 0.0 && touching > 0.0)
                            ? (conn.net_force / touching) / (sums.force / sums.contacts)
                            : 0.0;
-  d.max_overlap = forces.check(particles, box).max_overlap_ratio;
+  d.max_overlap = contacts.global_check(state).max_overlap_ratio;
   if (sums.contacts > 0) {
     Eigen::Matrix3d fabric;
     for (int a = 0; a < 3; ++a)

@@ -125,7 +125,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   if (config.output.dump_interval > 0)
     dump = std::make_shared<DumpOutput>(out_dir.string(), config.output.dump_interval, config.output.dump_fields,
                                         [contacts](const SimulationState& s) {
-                                          return contacts->forces().contact_counts(s.particles, s.box);
+                                          return contacts->contact_counts(s);
                                         });
 
   const SizeStatistics sizes = size_statistics(initial.particles);

@@ -93,18 +93,22 @@ SnapshotWriter::SnapshotWriter(std::string directory, MPI_Comm comm, Series seri
   MPI_Barrier(comm_);  // the directory exists (and is clean) before any rank writes into it
 }
 
-std::string SnapshotWriter::write(const SimulationState& state, const physics::ContactForces& forces) {
+std::string SnapshotWriter::write(const SimulationState& state, const physics::ContactForces& forces,
+                                  Kokkos::View<int*, MemSpace> counts) {
   const Particles& particles = state.particles;
   const HostParticles p = particles.copy_to_host();
-  const std::vector<int> contact_count = to_vector(forces.contact_counts(particles, state.box));
+  if (counts.extent(0) == 0 && particles.size() > 0) counts = forces.contact_counts(particles, state.box);
+  std::vector<int> contact_count = to_vector(counts);
+  contact_count.resize(p.size());
   const physics::ContactRecords records = forces.contact_records(particles, state.box);
 
-  // Contacts by global id: the records name particle indices of this rank.
+  // Contacts by global id: the records name particle indices of this rank, ghosts included.
+  const std::vector<GlobalId> all_ids = to_vector(particles.id);
   const std::vector<int> record_i = to_vector(records.i), record_j = to_vector(records.j);
   std::vector<std::int64_t> id_i(record_i.size()), id_j(record_j.size());
   for (std::size_t k = 0; k < record_i.size(); ++k) {
-    id_i[k] = p.id[static_cast<std::size_t>(record_i[k])];
-    id_j[k] = p.id[static_cast<std::size_t>(record_j[k])];
+    id_i[k] = all_ids[static_cast<std::size_t>(record_i[k])];
+    id_j[k] = all_ids[static_cast<std::size_t>(record_j[k])];
   }
   const std::vector<double> normal = flatten(records.normal_force);
   std::vector<double> normal_magnitude(record_i.size());
@@ -218,7 +222,7 @@ SnapshotOutput::SnapshotOutput(std::shared_ptr<SnapshotWriter> writer, std::int6
 }
 
 void SnapshotOutput::write_once(const SimulationState& state) {
-  if (writer_->last_written_step() != state.step) writer_->write(state, contacts_->forces());
+  if (writer_->last_written_step() != state.step) writer_->write(state, contacts_->forces(), contacts_->contact_counts(state));
 }
 
 void SnapshotOutput::setup(SimulationState& state) {

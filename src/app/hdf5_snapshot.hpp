@@ -68,7 +68,10 @@ class SnapshotWriter {
 
   //! Writes DIR/snapshot_STEP.h5 and rewrites DIR/polydem.xmf; collective over the communicator.
   //! Returns the snapshot path.
-  std::string write(const SimulationState& state, const physics::ContactForces& contacts);
+  //! `contact_counts`: contacts per owned particle over all ranks (ContactModule::contact_counts);
+  //! empty: counted from `contacts` alone (one rank).
+  std::string write(const SimulationState& state, const physics::ContactForces& contacts,
+                    Kokkos::View<int*, MemSpace> contact_counts = {});
 
   //! The snapshots the sidecar lists (kept on rank 0; other ranks hold none).
   const std::vector<SnapshotInfo>& series() const { return series_; }

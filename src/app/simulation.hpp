@@ -1,6 +1,8 @@
 #pragma once
 //! The time-step loop. It reads like the algorithm; everything else plugs in as a StepModule
 //! (neighbor search, contact forces, servos, outputs) without editing the loop.
+#include <mpi.h>
+
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -14,11 +16,14 @@
 namespace polydem::app {
 
 struct SimulationState {
-  Particles particles;
+  Particles particles;  //!< this rank's owned particles (and its ghosts, see comm/ghost_exchange.hpp)
   PeriodicBox box;
   double timestep = 0.0;
   std::int64_t step = 0;
   double time = 0.0;
+  //! The ranks that share this simulation (global measures are summed over them);
+  //! MPI_COMM_NULL: this process alone.
+  MPI_Comm comm = MPI_COMM_NULL;
 };
 
 //! Which force evaluation this is: the set-up pass before a run recomputes forces for the current

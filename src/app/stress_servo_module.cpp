@@ -16,7 +16,7 @@ void IsotropicServo::setup(SimulationState& state) {
 }
 
 void IsotropicServo::control(SimulationState& state) {
-  const physics::ContactSums sums = physics::contact_sums(contacts_->forces(), state.particles, state.box);
+  const physics::ContactSums sums = contacts_->contact_sums(state);
   const double volume = state.box.volume();
   const double p = (sums.force_branch[0][0] + sums.force_branch[1][1] + sums.force_branch[2][2]) / (3.0 * volume);
   const double stiffness = sums.stiffness_branch2 / (3.0 * volume);

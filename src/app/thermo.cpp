@@ -1,5 +1,7 @@
 #include "app/thermo.hpp"
 
+#include "app/rank_reduce.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -9,7 +11,7 @@
 
 namespace polydem::app {
 
-ThermoValues compute_thermo(const Particles& p) {
+ThermoValues compute_thermo(const Particles& p, MPI_Comm comm) {
   auto v = p.velocity;
   auto w = p.angular_velocity;
   auto m = p.mass;
@@ -29,6 +31,7 @@ ThermoValues compute_thermo(const Particles& p) {
   out.kinetic_translational = ke_t;
   out.kinetic_rotational = ke_r;
   out.momentum = Vec3{{px, py, pz}};
+  sum_over_ranks(comm, out);
   return out;
 }
 
@@ -71,7 +74,7 @@ void ThermoOutput::print_header() const {
 }
 
 void ThermoOutput::write(const SimulationState& state) {
-  const ThermoValues t = compute_thermo(state.particles);
+  const ThermoValues t = compute_thermo(state.particles, state.comm);
   const std::vector<double> extra = extra_.values ? extra_.values(state) : std::vector<double>{};
   if (print_) {
     if (tty_) std::printf("\r\033[K");

@@ -1,4 +1,5 @@
 #pragma once
+#include <mpi.h>
 //! Thermo output: a line to the terminal and a row of thermo.csv every N steps, plus a progress
 //! line with elapsed time and ETA when stdout is a terminal.
 #include <chrono>
@@ -17,7 +18,8 @@ struct ThermoValues {
   Vec3 momentum{{0.0, 0.0, 0.0}};
 };
 
-ThermoValues compute_thermo(const Particles& particles);
+//! Sums over the owned particles of every rank in `comm` (MPI_COMM_NULL: this process alone).
+ThermoValues compute_thermo(const Particles& particles, MPI_Comm comm = MPI_COMM_NULL);
 
 //! Further thermo columns from other modules (name, value), e.g. contact counts.
 struct ThermoColumns {

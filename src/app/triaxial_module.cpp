@@ -25,7 +25,7 @@ void TriaxialLoading::control(SimulationState& state) {
     box.strain_rate = Vec3{{-0.5 * axial_rate, -0.5 * axial_rate, axial_rate}};
     return;
   }
-  const physics::ContactSums sums = physics::contact_sums(contacts_->forces(), state.particles, box);
+  const physics::ContactSums sums = contacts_->contact_sums(state);
   const double volume = box.volume();
   double sigma[3];
   for (int d = 0; d < 3; ++d) sigma[d] = sums.force_branch[d][d] / volume;

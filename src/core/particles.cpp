@@ -1,5 +1,7 @@
 #include "core/particles.hpp"
 
+#include <stdexcept>
+
 namespace polydem {
 
 void HostParticles::resize(std::size_t n) {
@@ -33,6 +35,17 @@ void HostParticles::add_sphere(GlobalId gid, const Vec3& x, double r, double den
 }
 
 void Particles::resize(int count) {
+  reallocate(count);
+  count_ = count;
+  ghosts_ = 0;
+}
+
+void Particles::resize_ghosts(int ghosts) {
+  if (ghosts != ghosts_) reallocate(count_ + ghosts);
+  ghosts_ = ghosts;
+}
+
+void Particles::reallocate(int count) {
   // View labels name the physics so that Kokkos tools' memory reports read naturally.
   if (position.size() == 0) {
     position = VectorView("position", count);
@@ -59,14 +72,13 @@ void Particles::resize(int count) {
     Kokkos::resize(level, count);
     Kokkos::resize(flags, count);
   }
-  count_ = count;
 }
 
 void Particles::zero_forces() {
   auto f = force;
   auto t = torque;
   Kokkos::parallel_for(
-      "polydem::zero_forces", Kokkos::RangePolicy<ExecSpace>(0, count_), KOKKOS_LAMBDA(const int i) {
+      "polydem::zero_forces", Kokkos::RangePolicy<ExecSpace>(0, count_ + ghosts_), KOKKOS_LAMBDA(const int i) {
         for (int d = 0; d < 3; ++d) {
           f(i, d) = 0.0;
           t(i, d) = 0.0;
@@ -160,6 +172,9 @@ void gather_rows(Kokkos::View<Scalar*, MemSpace>& view, const Kokkos::View<int*,
 }  // namespace
 
 void permute(Particles& p, const Kokkos::View<int*, MemSpace>& order) {
+  // Ghosts are dropped before a reorder (the exchange appends them again afterwards).
+  if (p.ghosts() != 0 || static_cast<int>(order.extent(0)) != p.size())
+    throw std::logic_error("permute: the order must cover the owned particles, with no ghosts present");
   gather_rows(p.position, order);
   gather_rows(p.velocity, order);
   gather_rows(p.angular_velocity, order);

@@ -35,10 +35,21 @@ class Particles {
   Particles() = default;
   explicit Particles(int count) { resize(count); }
 
+  //! Owned particles: entries [0, size()). Everything that integrates, reports or writes
+  //! particles works on these.
   int size() const { return count_; }
-  //! Reallocate to `count` particles, keeping the first min(old, new) entries.
+  //! Ghosts (copies of particles owned by other ranks, see comm/ghost_exchange.hpp) follow the
+  //! owned ones: entries [size(), with_ghosts()). Only the neighbor search, the pair force loop
+  //! and the ghost exchange look at them.
+  int ghosts() const { return ghosts_; }
+  int with_ghosts() const { return count_ + ghosts_; }
+  //! Reallocate to `count` owned particles and no ghosts, keeping the first min(old, new) entries.
   void resize(int count);
+  //! Room for `ghosts` ghosts after the owned particles (their contents are left to the caller).
+  void resize_ghosts(int ghosts);
 
+  //! Zero force and torque of owned particles and ghosts (ghosts collect pair forces that the
+  //! reverse communication returns to their owners).
   void zero_forces();
 
   void copy_from_host(const HostParticles& host);
@@ -51,8 +62,19 @@ class Particles {
   IntView flags;                     //!< particle_flag bits
 
  private:
+  void reallocate(int entries);
   int count_ = 0;
+  int ghosts_ = 0;
 };
+
+//! Which endpoint of a pair stores it (its list row, its tangential history) when the two live
+//! on different ranks: the smaller sphere, ties broken by the lower global id. Depending only on
+//! the pair, never on ranks or levels, it makes every rank agree without talking; the smaller
+//! sphere is the one that searches the larger one's grid in the hierarchical method, so its rank
+//! has the partner as a ghost.
+KOKKOS_INLINE_FUNCTION bool carries_pair(double radius_i, GlobalId id_i, double radius_j, GlobalId id_j) {
+  return radius_i < radius_j || (radius_i == radius_j && id_i < id_j);
+}
 
 //! Mass and moment of inertia of a solid sphere.
 inline double sphere_mass(double radius, double density) {

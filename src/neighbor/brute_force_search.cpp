@@ -4,6 +4,14 @@
 
 namespace polydem::neighbor {
 
+namespace {
+//! Pairs with a ghost are kept only where their carrier is owned (see pair_traversal.hpp).
+KOKKOS_INLINE_FUNCTION bool stored_here(const ScalarView& radius, const IdView& id, int owned, int i, int j) {
+  if (i < owned && j < owned) return true;
+  return (carries_pair(radius(i), id(i), radius(j), id(j)) ? i : j) < owned;
+}
+}  // namespace
+
 Kokkos::View<int*, MemSpace> BruteForceSearch::locality_order(const Particles& particles, const PeriodicBox&,
                                                               double) {
   Kokkos::View<int*, MemSpace> order(Kokkos::ViewAllocateWithoutInitializing("neighbor::order"), particles.size());
@@ -17,9 +25,12 @@ void BruteForceSearch::build(const Particles& particles, const PeriodicBox& box,
   Kokkos::fence();
   const auto start = std::chrono::steady_clock::now();
   require_box_fits(box, largest_cutoff(particles, skin));
-  const int n = particles.size();
+  const int n = particles.with_ghosts();  // rows: owned particles and ghosts
+  const int owned = particles.size();
   const VectorView x = particles.position;
   const ScalarView radius = particles.radius;
+  const IdView id = particles.id;
+
   const PeriodicBox b = box;
 
   if (list.offsets.extent(0) != static_cast<std::size_t>(n) + 1)
@@ -31,7 +42,7 @@ void BruteForceSearch::build(const Particles& particles, const PeriodicBox& box,
         int found = 0;
         for (int j = i + 1; j < n; ++j) {
           const double cut = radius(i) + radius(j) + skin;
-          if (norm2(b.minimum_image(xi - load3(x, j))) < cut * cut) ++found;
+          if (norm2(b.minimum_image(xi - load3(x, j))) < cut * cut && stored_here(radius, id, owned, i, j)) ++found;
         }
         offsets(i) = found;
       });
@@ -45,7 +56,7 @@ void BruteForceSearch::build(const Particles& particles, const PeriodicBox& box,
         int next = offsets(i);
         for (int j = i + 1; j < n; ++j) {
           const double cut = radius(i) + radius(j) + skin;
-          if (norm2(b.minimum_image(xi - load3(x, j))) < cut * cut) neighbors(next++) = j;
+          if (norm2(b.minimum_image(xi - load3(x, j))) < cut * cut && stored_here(radius, id, owned, i, j)) neighbors(next++) = j;
         }
       });
   list.count = n;

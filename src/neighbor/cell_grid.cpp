@@ -86,7 +86,7 @@ std::size_t CellBins::memory_bytes() const {
 
 void bin_particles(const Particles& particles, const PeriodicBox& box, double skin,
                    const SizeLevels& levels, LevelGrids& grids, CellBins& bins) {
-  const int n = particles.size();
+  const int n = particles.with_ghosts();
   if (levels.count() < 1 || levels.count() > kMaxLevels)
     throw std::invalid_argument("neighbor: level count out of range");
   ensure_extent(bins.particle_level, n, "neighbor::particle_level");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
 #include <utility>
 
 #include "neighbor/pair_traversal.hpp"
@@ -32,7 +33,7 @@ std::pair<double, double> radius_range(const Particles& particles) {
   using Reducer = Kokkos::MinMax<double>;
   Reducer::value_type range;
   Kokkos::parallel_reduce(
-      "neighbor::radius_range", Kokkos::RangePolicy<ExecSpace>(0, particles.size()),
+      "neighbor::radius_range", Kokkos::RangePolicy<ExecSpace>(0, particles.with_ghosts()),
       KOKKOS_LAMBDA(const int i, Reducer::value_type& r) {
         r.min_val = math::fmin(r.min_val, radius(i));
         r.max_val = math::fmax(r.max_val, radius(i));
@@ -76,7 +77,7 @@ void MultiLevelSearch::choose_level_count(const Particles& particles, const Peri
   double best = std::numeric_limits<double>::max();
   for (int count = candidates; count >= 1; --count) {
     build_with(levels_for(particles, skin, count), particles, box, skin, list);
-    const double cost = static_cast<double>(stats_.candidates) + kLevelOverhead * particles.size() * count;
+    const double cost = static_cast<double>(stats_.candidates) + kLevelOverhead * particles.with_ghosts() * count;
     auto_costs_[static_cast<std::size_t>(count - 1)] = cost;
     if (cost < best) {
       best = cost;
@@ -88,6 +89,7 @@ void MultiLevelSearch::choose_level_count(const Particles& particles, const Peri
 
 Kokkos::View<int*, MemSpace> MultiLevelSearch::locality_order(const Particles& particles, const PeriodicBox& box,
                                                               double skin) {
+  if (particles.ghosts() != 0) throw std::logic_error("locality_order: drop the ghosts first");
   if (particles.size() == 0) return Kokkos::View<int*, MemSpace>("neighbor::order", 0);
   const int count = spec_.count > 0 ? spec_.count : (auto_count_ > 0 ? auto_count_ : 1);
   // Before the automatic choice has run, order by a single level: still cell-local.
@@ -102,7 +104,7 @@ Kokkos::View<int*, MemSpace> MultiLevelSearch::locality_order(const Particles& p
 void MultiLevelSearch::build(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list) {
   Kokkos::fence();
   const auto start = std::chrono::steady_clock::now();
-  if (particles.size() == 0) {
+  if (particles.with_ghosts() == 0) {
     list.offsets = Kokkos::View<int*, MemSpace>("neighbor::offsets", 1);
     list.neighbors = Kokkos::View<int*, MemSpace>("neighbor::neighbors", 0);
     list.count = 0;
@@ -122,11 +124,11 @@ void MultiLevelSearch::build(const Particles& particles, const PeriodicBox& box,
 
 void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& particles, const PeriodicBox& box,
                                   double skin, NeighborList& list) {
-  const int n = particles.size();
+  const int n = particles.with_ghosts();  // rows: owned particles and ghosts
   levels_ = levels;
   bin_particles(particles, box, skin, levels_, grids_, bins_);
   make_stencils(grids_, stencils_);
-  const PairTraversal traversal(grids_, stencils_, bins_, box, skin);
+  const PairTraversal traversal(grids_, stencils_, bins_, box, skin, particles);
 
   // Count pass: pairs per row (row = particle index) and candidates examined.
   if (list.offsets.extent(0) != static_cast<std::size_t>(n) + 1)

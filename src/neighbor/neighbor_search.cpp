@@ -29,7 +29,7 @@ double largest_cutoff(const Particles& particles, double skin) {
   const ScalarView radius = particles.radius;
   double r_max = 0.0;
   Kokkos::parallel_reduce(
-      "neighbor::largest_radius", Kokkos::RangePolicy<ExecSpace>(0, particles.size()),
+      "neighbor::largest_radius", Kokkos::RangePolicy<ExecSpace>(0, particles.with_ghosts()),
       KOKKOS_LAMBDA(const int i, double& m) { m = math::fmax(m, radius(i)); }, Kokkos::Max<double>(r_max));
   return 2.0 * r_max + skin;
 }

@@ -8,6 +8,11 @@
 //! (R_L: largest radius at L): no partner there can be within r_i + r_j + skin. Every
 //! particle j in the remaining cells is a candidate; it becomes a pair when
 //! |minimum_image(x_i − x_j)| < r_i + r_j + skin.
+//!
+//! With ghosts (particle indices >= owned) a pair is kept only on the rank that owns its
+//! carrier (carries_pair: the smaller sphere), so that every pair is stored exactly once over
+//! all ranks. A ghost row therefore skips the coarser levels (there it would be the carrier)
+//! and keeps only same-level partners that carry the pair and are owned.
 #include "core/box.hpp"
 #include "neighbor/cell_grid.hpp"
 #include "neighbor/stencil.hpp"
@@ -23,12 +28,14 @@ struct PairTraversal {
   ScalarView slot_radius;
   PeriodicBox box;
   double skin = 0.0;
+  int owned = 0;  //!< particles [0, owned) are owned, the rest ghosts
+  IdView id;      //!< global id by particle index
 
   PairTraversal(const LevelGrids& g, const StencilTable& s, const CellBins& b, const PeriodicBox& bx,
-                double sk)
+                double sk, const Particles& particles)
       : grids(g), stencils(s), bucket_start(b.bucket_start), slot_particle(b.slot_particle),
         slot_level(b.slot_level), slot_key(b.slot_key), slot_position(b.slot_position),
-        slot_radius(b.slot_radius), box(bx), skin(sk) {}
+        slot_radius(b.slot_radius), box(bx), skin(sk), owned(particles.size()), id(particles.id) {}
 
   //! Calls visit.candidate() for every candidate and visit.pair(j) (j a particle index) for every
   //! pair of the particle in slot k that this slot owns.
@@ -37,7 +44,10 @@ struct PairTraversal {
     const Vec3 x = load3(slot_position, k);
     const double r = slot_radius(k);
     const int home = slot_level(k);
-    for (int L = home; L < grids.count; ++L) {
+    const int i = slot_particle(k);
+    const bool ghost_row = i >= owned;
+    const int last_level = ghost_row ? home + 1 : grids.count;
+    for (int L = home; L < last_level; ++L) {
       const GridGeometry& g = grids.level[L];
       if (g.particles == 0) continue;
       int cell[3];
@@ -92,7 +102,13 @@ struct PairTraversal {
           for (int d = 0; d < 3; ++d) dx[d] = (x[d] - slot_position(m, d)) - shift[d];
           if (few_cells) dx = box.minimum_image(dx);
           const double cut = r + slot_radius(m) + skin;
-          if (norm2(dx) < cut * cut) visit.pair(slot_particle(m));
+          if (norm2(dx) >= cut * cut) continue;
+          const int j = slot_particle(m);
+          if (ghost_row || j >= owned) {  // kept only where its carrier is owned
+            const int carrier = carries_pair(r, id(i), slot_radius(m), id(j)) ? i : j;
+            if (carrier >= owned) continue;
+          }
+          visit.pair(j);
         }
       }
     }

@@ -11,7 +11,8 @@ void RebuildCriterion::record_build(const Particles& particles, const PeriodicBo
   const int n = particles.size();
   if (reference_position_.extent(0) != static_cast<std::size_t>(n))
     reference_position_ = VectorView(Kokkos::ViewAllocateWithoutInitializing("neighbor::reference_position"), n);
-  Kokkos::deep_copy(reference_position_, particles.position);
+  // Owned particles only (ghosts follow their owners' moves through the exchange).
+  Kokkos::deep_copy(reference_position_, Kokkos::subview(particles.position, std::make_pair(0, n), Kokkos::ALL()));
   reference_box_ = box;
   skin_ = skin;
   max_cutoff_ = largest_cutoff(particles, skin);

@@ -64,6 +64,81 @@ void ContactForces::adopt_list(const neighbor::NeighborList& list, const IndexVi
           }
         });
   }
+  install_list(list, history);
+}
+
+PairRecords ContactForces::history_records(const Particles& p) const {
+  const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
+  const SlotVectorView history = history_;
+  const ScalarView radius = p.radius;
+  const IdView id = p.id;
+  const int rows = list_.count;
+  if (rows == 0 || history.extent(0) == 0) return PairRecords(0);
+  // Count the non-zero entries per row, scan, fill in slot order (deterministic).
+  IndexView start("history_record_start", rows + 1);
+  Kokkos::parallel_for(
+      "polydem::history_record_count", Kokkos::RangePolicy<ExecSpace>(0, rows), KOKKOS_LAMBDA(const int i) {
+        int n = 0;
+        for (int s = offsets(i); s < offsets(i + 1); ++s)
+          if (history(s, 0) != 0.0 || history(s, 1) != 0.0 || history(s, 2) != 0.0) ++n;
+        start(i) = n;
+      });
+  int total = 0;
+  Kokkos::parallel_scan(
+      "polydem::history_record_scan", Kokkos::RangePolicy<ExecSpace>(0, rows + 1),
+      KOKKOS_LAMBDA(const int i, int& running, const bool final) {
+        const int n = i < rows ? start(i) : 0;
+        if (final) start(i) = running;
+        running += n;
+      },
+      total);
+  PairRecords records(total);
+  const IndexView carrier = records.carrier;
+  const IdView partner = records.partner;
+  const auto value = records.value;
+  Kokkos::parallel_for(
+      "polydem::history_record_fill", Kokkos::RangePolicy<ExecSpace>(0, rows), KOKKOS_LAMBDA(const int i) {
+        int k = start(i);
+        for (int s = offsets(i); s < offsets(i + 1); ++s) {
+          if (history(s, 0) == 0.0 && history(s, 1) == 0.0 && history(s, 2) == 0.0) continue;
+          const int j = neighbors(s);
+          const bool i_carries = carries_pair(radius(i), id(i), radius(j), id(j));
+          carrier(k) = i_carries ? i : j;
+          partner(k) = i_carries ? id(j) : id(i);
+          // The history is of i relative to j; the record is of the carrier relative to the partner.
+          const double sign = i_carries ? 1.0 : -1.0;
+          for (int d = 0; d < 3; ++d) value(k, d) = sign * history(s, d);
+          ++k;
+        }
+      });
+  return records;
+}
+
+void ContactForces::adopt_list(const neighbor::NeighborList& list, const Particles& p, const PairRecords& records) {
+  SlotVectorView history("tangential_history", list.pairs());
+  if (records.count > 0) {
+    const PairRecordIndex index = index_by_carrier(records, p.size());
+    const IdView partner = records.partner;
+    const auto value = records.value;
+    const IndexView offsets = list.offsets, neighbors = list.neighbors;
+    const ScalarView radius = p.radius;
+    const IdView id = p.id;
+    Kokkos::parallel_for(
+        "polydem::adopt_history", Kokkos::RangePolicy<ExecSpace>(0, list.count), KOKKOS_LAMBDA(const int i) {
+          for (int s = offsets(i); s < offsets(i + 1); ++s) {
+            const int j = neighbors(s);
+            const bool i_carries = carries_pair(radius(i), id(i), radius(j), id(j));
+            const int r = find_record(index, partner, i_carries ? i : j, i_carries ? id(j) : id(i));
+            const double sign = i_carries ? 1.0 : -1.0;
+            for (int d = 0; d < 3; ++d) history(s, d) = r >= 0 ? sign * value(r, d) : 0.0;
+          }
+        });
+  }
+  install_list(list, history);
+}
+
+void ContactForces::install_list(const neighbor::NeighborList& list, const SlotVectorView& history) {
+  const int pairs = list.pairs();
   history_ = history;
   list_ = list;
   slot_force_ = SlotVectorView("slot_force", pairs);
@@ -236,7 +311,7 @@ Kokkos::View<int*, MemSpace> ContactForces::contact_counts(const Particles& p, c
   const IndexView reverse_offsets = reverse_offsets_, reverse_slots = reverse_slots_;
   const SlotVectorView slot_force = slot_force_;
   const Particles particles = p;
-  IndexView counts("contact_counts", p.size());
+  IndexView counts("contact_counts", p.with_ghosts());
   Kokkos::parallel_for(
       "polydem::contact_counts", Kokkos::RangePolicy<ExecSpace>(0, list_.count), KOKKOS_LAMBDA(const int i) {
         int n = 0;

@@ -7,6 +7,7 @@
 //! through a transposed index (sorted, so the summation order is fixed). Same input, same thread
 //! count, same trajectory, on every backend.
 #include "core/box.hpp"
+#include "core/pair_records.hpp"
 #include "core/particles.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "physics/hertz_mindlin.hpp"
@@ -49,12 +50,22 @@ class ContactForces {
   //! indices to the indices the previous list was built on (empty View: unchanged order).
   void adopt_list(const neighbor::NeighborList& list, const Kokkos::View<int*, MemSpace>& order);
 
+  //! The tangential history of the current list (non-zero entries only) as records attached to
+  //! each pair's carrier, by the particles' current indices: what survives a reorder of the
+  //! particles (reorder_carriers) and a migration to other ranks (comm::GhostExchange::migrate).
+  PairRecords history_records(const Particles& particles) const;
+  //! Take a freshly built list over `particles` (owned and ghosts); every pair with a record
+  //! keeps its tangential history exactly (found by its carrier and the partner's global id).
+  void adopt_list(const neighbor::NeighborList& list, const Particles& particles, const PairRecords& records);
+
   //! Adds contact forces and torques to the particles; advances the tangential history by dt
   //! unless this is the set-up pass before a run.
   void compute(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
 
   ContactCheck check(const Particles& particles, const PeriodicBox& box) const;
   //! Contacts (δ > 0) per particle.
+  //! Contacts (δ > 0) per particle, owned and ghosts (a ghost's count is what this rank's pairs
+  //! add to its owner: the ghost exchange's reverse sum completes the owner's count).
   Kokkos::View<int*, MemSpace> contact_counts(const Particles& particles, const PeriodicBox& box) const;
 
   //! The contacts now, with forces from the current positions, velocities and tangential history
@@ -75,6 +86,9 @@ class ContactForces {
   const SlotVectorView& slot_force() const { return slot_force_; }
 
  private:
+  //! Holds `list` with `history` parallel to its slots and builds the transposed index.
+  void install_list(const neighbor::NeighborList& list, const SlotVectorView& history);
+
   HertzMindlinParams params_;
   neighbor::NeighborList list_;
   SlotVectorView history_;

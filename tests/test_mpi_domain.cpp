@@ -1,0 +1,379 @@
+// Domain decomposition (comm/): the same physics on 1, 2 and 4 ranks. Run under mpirun with
+// each of those rank counts; every check compares the distributed run with an independent
+// reference: the single-process code path (all particles in this process, no exchange at all)
+// or a closed-form value.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <random>
+
+#include "app/contact_module.hpp"
+#include "app/rank_reduce.hpp"
+#include "app/thermo.hpp"
+#include "comm/decomposition.hpp"
+#include "comm/ghost_exchange.hpp"
+#include "contact_test_rig.hpp"
+#include "packing_fixture.hpp"
+#include "physics/material.hpp"
+
+using namespace polydem;
+using namespace polydem::testing;
+
+namespace {
+
+int world_rank() {
+  int r = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r;
+}
+int world_size() {
+  int n = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &n);
+  return n;
+}
+
+//! This rank's share of a sample every rank generated identically.
+HostParticles owned_part(const HostParticles& all, const PeriodicBox& box, const comm::Decomposition& dec) {
+  HostParticles mine;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (dec.owner_of(box, all.position[i]) != dec.rank()) continue;
+    mine.id.push_back(all.id[i]);
+    mine.position.push_back(all.position[i]);
+    mine.velocity.push_back(all.velocity[i]);
+    mine.angular_velocity.push_back(all.angular_velocity[i]);
+    mine.force.push_back(all.force[i]);
+    mine.torque.push_back(all.torque[i]);
+    mine.radius.push_back(all.radius[i]);
+    mine.mass.push_back(all.mass[i]);
+    mine.inertia.push_back(all.inertia[i]);
+    mine.level.push_back(all.level[i]);
+    mine.flags.push_back(all.flags[i]);
+  }
+  return mine;
+}
+
+struct TestRun {
+  std::unique_ptr<app::Simulation> simulation;
+  std::shared_ptr<app::ContactModule> contacts;
+  std::shared_ptr<comm::GhostExchange> exchange;
+};
+
+//! `distributed`: this rank's part with a ghost exchange over MPI_COMM_WORLD; otherwise the
+//! single-process reference holding every particle.
+TestRun make_run(const HostParticles& all, const PeriodicBox& box, double dt, double skin, bool distributed,
+             comm::HaloMode halo = comm::HaloMode::multi, physics::HertzMindlinParams params = paper_material(0.5, 0.5)) {
+  TestRun run;
+  app::SimulationState state;
+  state.box = box;
+  state.timestep = dt;
+  app::ContactSettings settings;
+  settings.skin = skin;
+  // The affinely compressed cloud starts with a few spheres deep inside larger ones: the safety
+  // stop is not what these tests are about.
+  settings.max_overlap_ratio = 1e6;
+  settings.halo = halo;
+  run.contacts = std::make_shared<app::ContactModule>(settings, params);
+  if (distributed) {
+    comm::Decomposition dec(MPI_COMM_WORLD, {{0, 0, 0}}, box);
+    state.particles.copy_from_host(owned_part(all, box, dec));
+    state.comm = MPI_COMM_WORLD;
+    run.exchange = std::make_shared<comm::GhostExchange>(dec);
+    run.contacts->set_exchange(run.exchange);
+  } else {
+    state.particles.copy_from_host(all);
+  }
+  run.simulation = std::make_unique<app::Simulation>(std::move(state), IntegratorSettings{});
+  run.simulation->add_module(run.contacts);
+  return run;
+}
+
+//! Per-particle force and torque by global id, owned particles only.
+std::map<GlobalId, std::array<double, 6>> loads_by_id(const Particles& p) {
+  const HostParticles h = p.copy_to_host();
+  std::map<GlobalId, std::array<double, 6>> out;
+  for (std::size_t i = 0; i < h.size(); ++i)
+    out[h.id[i]] = {h.force[i][0], h.force[i][1], h.force[i][2], h.torque[i][0], h.torque[i][1], h.torque[i][2]};
+  return out;
+}
+
+//! Contacts (δ > 0) of this rank as sorted (smaller id, larger id) pairs.
+std::vector<std::pair<GlobalId, GlobalId>> contact_pairs(const app::ContactModule& contacts,
+                                                         const app::SimulationState& state) {
+  const physics::ContactRecords r = contacts.forces().contact_records(state.particles, state.box);
+  auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), state.particles.id);
+  auto i = Kokkos::create_mirror_view_and_copy(HostSpace(), r.i);
+  auto j = Kokkos::create_mirror_view_and_copy(HostSpace(), r.j);
+  std::vector<std::pair<GlobalId, GlobalId>> out;
+  for (int k = 0; k < r.count; ++k) {
+    const GlobalId a = ids(i(k)), b = ids(j(k));
+    out.emplace_back(std::min(a, b), std::max(a, b));
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+//! Every rank's pairs, on every rank (test-sized data only).
+std::vector<std::pair<GlobalId, GlobalId>> all_pairs(const std::vector<std::pair<GlobalId, GlobalId>>& mine) {
+  std::vector<long long> flat;
+  for (const auto& p : mine) {
+    flat.push_back(p.first);
+    flat.push_back(p.second);
+  }
+  int n = static_cast<int>(flat.size());
+  std::vector<int> counts(static_cast<std::size_t>(world_size())), displs(counts.size());
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  int total = 0;
+  for (std::size_t r = 0; r < counts.size(); ++r) {
+    displs[r] = total;
+    total += counts[r];
+  }
+  std::vector<long long> everything(static_cast<std::size_t>(total));
+  MPI_Allgatherv(flat.data(), n, MPI_LONG_LONG, everything.data(), counts.data(), displs.data(), MPI_LONG_LONG,
+                 MPI_COMM_WORLD);
+  std::vector<std::pair<GlobalId, GlobalId>> out;
+  for (std::size_t k = 0; k < everything.size(); k += 2) out.emplace_back(everything[k], everything[k + 1]);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+//! The ratio-10 dense packing of these tests: log-linear PSD, solid fraction 0.5 (an affinely
+//! compressed random cloud: overlaps everywhere, some deep), random velocities and spins so that
+//! particles cross subdomains in a short run. The time step is a fifth of the automatic one,
+//! which assumes overlaps of 1e-3 d: the deepest start overlaps are far stiffer.
+struct Packing {
+  app::GeneratedSample sample;
+  double dt = 0.0, skin = 0.0;
+};
+Packing ratio10_packing() {
+  Packing p;
+  p.sample = dense_packing("log-linear", 10.0, 4000, 0.5, 17);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (std::size_t i = 0; i < p.sample.particles.size(); ++i) {
+    p.sample.particles.velocity[i] = Vec3{{10.0 * n01(rng), 10.0 * n01(rng), 10.0 * n01(rng)}};
+    p.sample.particles.angular_velocity[i] = Vec3{{1e4 * n01(rng), 1e4 * n01(rng), 1e4 * n01(rng)}};
+  }
+  const auto& r = p.sample.particles.radius;
+  const double r_min = *std::min_element(r.begin(), r.end()), r_max = *std::max_element(r.begin(), r.end());
+  p.dt = 0.2 * physics::automatic_timestep(physics::ElasticMaterial{29e9, 0.2}, sphere_mass(r_min, 2650.0), r_max);
+  p.skin = 0.4 * r_min;
+  return p;
+}
+
+}  // namespace
+
+TEST(Domain, StepZeroContactsAndForcesEqualTheSingleProcessOnes) {
+  const Packing packing = ratio10_packing();
+  const PeriodicBox& box = packing.sample.box;
+  TestRun reference = make_run(packing.sample.particles, box, packing.dt, packing.skin, false);
+  reference.simulation->setup();
+  const auto expected_pairs = contact_pairs(*reference.contacts, reference.simulation->state());
+  const auto expected = loads_by_id(reference.simulation->state().particles);
+  ASSERT_GT(expected_pairs.size(), 1000u);
+
+  for (const comm::HaloMode halo : {comm::HaloMode::multi, comm::HaloMode::single}) {
+    TestRun run = make_run(packing.sample.particles, box, packing.dt, packing.skin, true, halo);
+    run.simulation->setup();
+    const app::SimulationState& s = run.simulation->state();
+    if (world_size() > 1) EXPECT_GT(s.particles.ghosts(), 0);
+    // The contact set: every pair stored exactly once over all ranks, the same pairs as one process.
+    EXPECT_EQ(all_pairs(contact_pairs(*run.contacts, s)), expected_pairs);
+    // Forces and torques of every owned particle.
+    const auto got = loads_by_id(s.particles);
+    double worst = 0.0;
+    for (const auto& [id, load] : got) {
+      const auto& want = expected.at(id);
+      const double scale = std::max(std::hypot(want[0], want[1], want[2]), 1e-30);
+      const double torque_scale = std::max(std::hypot(want[3], want[4], want[5]), 1e-30);
+      for (int c = 0; c < 3; ++c) {
+        worst = std::max(worst, std::fabs(load[c] - want[c]) / scale);
+        worst = std::max(worst, std::fabs(load[3 + c] - want[3 + c]) / torque_scale);
+      }
+    }
+    EXPECT_LT(app::max_over_ranks(MPI_COMM_WORLD, worst), 1e-12);
+    int owned = s.particles.size(), total = 0;
+    MPI_Allreduce(&owned, &total, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+    EXPECT_EQ(total, static_cast<int>(packing.sample.particles.size()));
+  }
+}
+
+namespace {
+//! Checks after every step that each global id of the sample is owned by exactly one rank and
+//! that no other id exists.
+class IdSetCheck : public app::StepModule {
+ public:
+  explicit IdSetCheck(const std::vector<GlobalId>& ids)
+      : expected_(static_cast<std::size_t>(*std::max_element(ids.begin(), ids.end()) + 2), 0) {
+    for (GlobalId id : ids) expected_[static_cast<std::size_t>(id)] = 1;
+  }
+  std::string name() const override { return "id_set_check"; }
+  void end_of_step(app::SimulationState& state) override {
+    std::vector<int> owners(expected_.size(), 0);
+    auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), state.particles.id);
+    for (int i = 0; i < state.particles.size(); ++i) {
+      const GlobalId id = ids(i);
+      owners[id >= 0 && id + 1 < static_cast<GlobalId>(owners.size()) ? id : owners.size() - 1] += 1;
+    }
+    MPI_Allreduce(MPI_IN_PLACE, owners.data(), static_cast<int>(owners.size()), MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+    if (owners != expected_) ++bad_steps_;
+  }
+  int bad() const { return bad_steps_; }
+
+ private:
+  std::vector<int> expected_;  //!< 1 per sample id; the last entry counts ids out of range
+  int bad_steps_ = 0;
+};
+
+double stress_trace_part(const app::ContactModule& contacts, const app::SimulationState& s, int a, int b) {
+  const physics::ContactSums sums = contacts.contact_sums(s);
+  return 0.5 * (sums.force_branch[a][b] + sums.force_branch[b][a]) / s.box.volume();
+}
+}  // namespace
+
+TEST(Domain, ThousandDenseStepsKeepIdsMomentumAndStress) {
+  const Packing packing = ratio10_packing();
+  const PeriodicBox& box = packing.sample.box;
+  constexpr int kSteps = 1000;
+
+  TestRun run = make_run(packing.sample.particles, box, packing.dt, packing.skin, true);
+  auto ids = std::make_shared<IdSetCheck>(packing.sample.particles.id);
+  run.simulation->add_module(ids);
+  run.simulation->setup();
+  const Vec3 p0 = app::compute_thermo(run.simulation->state().particles, MPI_COMM_WORLD).momentum;
+  double momentum_scale = 0.0;  // Σ m |v|: what round-off in the momentum is relative to
+  {
+    const HostParticles& h = packing.sample.particles;
+    for (std::size_t i = 0; i < h.size(); ++i) momentum_scale += h.mass[i] * std::sqrt(norm2(h.velocity[i]));
+  }
+  ASSERT_EQ(run.simulation->run(kSteps), kSteps);
+  EXPECT_EQ(ids->bad(), 0) << "steps on which some id was lost or duplicated";
+  const app::SimulationState& s = run.simulation->state();
+  const Vec3 p1 = app::compute_thermo(s.particles, MPI_COMM_WORLD).momentum;
+  for (int d = 0; d < 3; ++d) EXPECT_LT(std::fabs(p1[d] - p0[d]), 1e-12 * momentum_scale) << "axis " << d;
+  EXPECT_GT(run.contacts->rebuilds(), 3);
+  if (world_size() > 1) EXPECT_GT(run.exchange->stats().migrations, 3);
+
+  // Stress against the single-process run of the same steps. Pair forces are the same bits on
+  // every rank count (ghosts carry their owners' exact positions); the runs differ only by the
+  // order of the per-particle force sums (round-off, 1e-16 relative), which the dynamics of a
+  // dense packing amplify. Measured after 1000 steps: 0 (1 rank), 1.0e-15 (2), 1.9e-15 (4) of p.
+  // The bound leaves five decades for that amplification; one missing or doubled pair or ghost
+  // changes the stress by about 1 / (contacts) ~ 1e-4 of p.
+  TestRun reference = make_run(packing.sample.particles, box, packing.dt, packing.skin, false);
+  reference.simulation->setup();
+  reference.simulation->run(kSteps);
+  const app::SimulationState& r = reference.simulation->state();
+  const double p_ref = (stress_trace_part(*reference.contacts, r, 0, 0) + stress_trace_part(*reference.contacts, r, 1, 1) +
+                        stress_trace_part(*reference.contacts, r, 2, 2)) / 3.0;
+  ASSERT_GT(p_ref, 0.0);
+  double worst = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      worst = std::max(worst, std::fabs(stress_trace_part(*run.contacts, s, a, b) -
+                                        stress_trace_part(*reference.contacts, r, a, b)) / p_ref);
+  if (world_rank() == 0) std::printf("stress difference after %d steps: %.3g of p\n", kSteps, worst);
+  EXPECT_LT(worst, 1e-10);
+}
+
+TEST(Domain, ContactHistorySurvivesItsPairCrossingASubdomainBoundary) {
+  // Two equal spheres in contact along x, both moved at prescribed velocities (frozen): they
+  // drift together along +x across the subdomain boundaries while B slides past A along y at
+  // dv. Elastic Mindlin history then is the relative tangential displacement dv t (to 1e-7:
+  // the normal turns by dv t / 2r, and the history is kept in the tangent plane), and equal to
+  // the single-process run's to round-off. A history reset at a migration or at a change of the
+  // storing rank would lose all that came before it.
+  const double r = 1e-3, overlap = 1e-5, v = 0.5, dv = 2e-4, dt = 1e-6;
+  constexpr int kSteps = 3000;
+  PeriodicBox box;
+  box.length = Vec3{{10e-3, 10e-3, 10e-3}};
+  HostParticles h;
+  h.add_sphere(0, Vec3{{3.9e-3, 5e-3, 5e-3}}, r, 2650.0);
+  h.add_sphere(1, Vec3{{3.9e-3 + 2 * r - overlap, 5e-3, 5e-3}}, r, 2650.0);
+  h.velocity[0] = Vec3{{v, 0.0, 0.0}};
+  h.velocity[1] = Vec3{{v, dv, 0.0}};
+  h.flags[0] = h.flags[1] = particle_flag::frozen;
+  TestRun run = make_run(h, box, dt, 0.1 * r, true, comm::HaloMode::multi, paper_material(0.5, 0.8));
+  TestRun reference = make_run(h, box, dt, 0.1 * r, false, comm::HaloMode::multi, paper_material(0.5, 0.8));
+  run.simulation->setup();
+  reference.simulation->setup();
+  int crossings = 0, last_owner = -1;
+  for (int chunk = 0; chunk < 30; ++chunk) {
+    run.simulation->run(kSteps / 30);
+    reference.simulation->run(kSteps / 30);
+    const PairRecords expected_records =
+        reference.contacts->forces().history_records(reference.simulation->state().particles);
+    ASSERT_EQ(expected_records.count, 1);
+    auto expected_value = Kokkos::create_mirror_view_and_copy(HostSpace(), expected_records.value);
+    // Who holds sphere 0 now, and the history of the pair wherever it is stored.
+    const app::SimulationState& s = run.simulation->state();
+    const HostParticles mine = s.particles.copy_to_host();
+    int owner = -1;
+    for (std::size_t i = 0; i < mine.size(); ++i)
+      if (mine.id[i] == 0) owner = world_rank();
+    owner = static_cast<int>(app::max_over_ranks(MPI_COMM_WORLD, owner));
+    if (last_owner >= 0 && owner != last_owner) ++crossings;
+    last_owner = owner;
+    const PairRecords records = run.contacts->forces().history_records(s.particles);
+    struct {
+      double value[3] = {0.0, 0.0, 0.0};
+      double count = 0.0;
+    } held;
+    auto value = Kokkos::create_mirror_view_and_copy(HostSpace(), records.value);
+    for (int k = 0; k < records.count; ++k) {
+      for (int d = 0; d < 3; ++d) held.value[d] += value(k, d);
+      held.count += 1.0;
+    }
+    app::sum_over_ranks(MPI_COMM_WORLD, held);
+    ASSERT_EQ(held.count, 1.0) << "the pair's history is stored exactly once";
+    const double expected = dv * dt * kSteps / 30 * (chunk + 1);
+    EXPECT_NEAR(std::fabs(held.value[1]), expected, 1e-7 * expected) << "after chunk " << chunk;
+    EXPECT_NEAR(held.value[0], 0.0, 1e-3 * expected);
+    EXPECT_NEAR(held.value[2], 0.0, 1e-3 * expected);
+    for (int d = 0; d < 3; ++d) EXPECT_NEAR(held.value[d], expected_value(0, d), 1e-12 * expected) << "axis " << d;
+  }
+  // 1.5 mm of drift from x = 3.9 mm: across x = 5 mm (2 or 4 ranks: two subdomains along x).
+  if (run.exchange->decomposition().grid()[0] > 1) EXPECT_GE(crossings, 1);
+}
+
+TEST(Domain, BadDecompositionRequestsFailOnEveryRankWithAClearMessage) {
+  PeriodicBox box;
+  box.length = Vec3{{4e-3, 4e-3, 4e-3}};
+  const int ranks = world_size();
+  // A grid whose product is not the rank count.
+  try {
+    comm::Decomposition dec(MPI_COMM_WORLD, {{ranks + 1, 1, 1}}, box);
+    ADD_FAILURE() << "a grid of " << ranks + 1 << " subdomains on " << ranks << " ranks was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("[domain] grid"), std::string::npos) << e.what();
+  }
+  // Subdomains thinner than the largest halo: every rank throws at the first rebuild. Two
+  // subdomains along an axis are never too thin (the box holds two halos for the minimum image),
+  // so this needs at least 3 along one.
+  if (ranks < 3) return;
+  box.length = Vec3{{2e-3 * ranks, 5e-3, 5e-3}};  // subdomains 2 mm thick, halo 2 r + skin = 2.1 mm
+  HostParticles h;
+  h.add_sphere(0, Vec3{{1e-3, 2e-3, 2e-3}}, 1.0e-3, 2650.0);
+  h.add_sphere(1, Vec3{{4e-3, 2e-3, 2e-3}}, 1.0e-3, 2650.0);
+  app::SimulationState state;
+  state.box = box;
+  state.timestep = 1e-7;
+  comm::Decomposition dec(MPI_COMM_WORLD, {{ranks, 1, 1}}, box);
+  state.particles.copy_from_host(owned_part(h, box, dec));
+  state.comm = MPI_COMM_WORLD;
+  app::ContactSettings settings;
+  settings.skin = 0.1e-3;
+  auto contacts = std::make_shared<app::ContactModule>(settings, paper_material(0.5, 0.5));
+  contacts->set_exchange(std::make_shared<comm::GhostExchange>(dec));
+  app::Simulation sim(std::move(state), IntegratorSettings{});
+  sim.add_module(contacts);
+  try {
+    sim.setup();
+    ADD_FAILURE() << "subdomains 2 mm thick with a 2.1 mm halo were accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("thinner than the largest ghost halo"), std::string::npos) << e.what();
+  }
+}
