@@ -1,6 +1,7 @@
 #include "app/config.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "app/dump_output.hpp"
 #include "app/input_reader.hpp"
@@ -65,6 +66,25 @@ void read_sample(TableReader t, SampleConfig& s) {
     if (s.psd == "mono" && s.size_ratio != 1.0)
       throw InputError(t.where("size_ratio") + ": [sample] size_ratio must be 1 with psd = \"mono\"");
   }
+  t.finish();
+}
+
+void read_domain(TableReader t, DomainConfig& d) {
+  if (t.has("grid")) {
+    const std::vector<double> grid = t.real_list("grid", RealRange::closed(0.0, 1e6));
+    bool integers = grid.size() == 3;
+    for (double g : grid) integers = integers && g == std::floor(g);
+    const bool all_zero = integers && grid[0] == 0 && grid[1] == 0 && grid[2] == 0;
+    const bool all_positive = integers && grid[0] >= 1 && grid[1] >= 1 && grid[2] >= 1;
+    if (!all_zero && !all_positive)
+      throw InputError(t.where("grid") + ": [domain] grid must be three whole numbers >= 1 (px, py, pz with "
+                       "px * py * pz = the rank count), or [0, 0, 0] for the automatic choice");
+    for (int k = 0; k < 3; ++k) d.grid[static_cast<std::size_t>(k)] = static_cast<int>(grid[static_cast<std::size_t>(k)]);
+  } else {
+    t.declare("grid");
+  }
+  d.halo = t.choice("halo", {"multi", "single"}, d.halo);
+  d.gpu_aware = t.boolean("gpu_aware", d.gpu_aware);
   t.finish();
 }
 
@@ -147,6 +167,7 @@ RunConfig read_config(InputDocument& document) {
   read_material(root.table("material"), config.material);
   read_sample(root.table("sample"), config.sample);
   if (auto neighbor = root.optional_table("neighbor")) read_neighbor(*neighbor, config.neighbor);
+  if (auto domain = root.optional_table("domain")) read_domain(*domain, config.domain);
   const std::size_t stages = root.array_size("stage");
   if (stages == 0)
     throw InputError(document.filename() + ": at least one [[stage]] is required (type = \"run\", steps = N)");

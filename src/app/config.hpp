@@ -41,6 +41,13 @@ struct NeighborConfig {
   double skin = 0.1;             //!< Verlet skin as a fraction of d_min
 };
 
+//! [domain]: how the box is split over MPI ranks (see comm/decomposition.hpp).
+struct DomainConfig {
+  std::array<int, 3> grid{{0, 0, 0}};  //!< px, py, pz; all zero = automatic (least subdomain surface)
+  std::string halo = "multi";           //!< multi: one ghost halo per size level | single: the largest for all
+  bool gpu_aware = false;               //!< hand device buffers to MPI (a CUDA-aware MPI) instead of host copies
+};
+
 //! One [[stage]]: "run" (plain integration, optionally at a constant box strain rate),
 //! "isotropic" (stress servo to a target mean stress, ends at equilibrium) or "equilibrate"
 //! (the same servo holding the stress, typically after a friction change) or "triaxial"
@@ -87,6 +94,7 @@ struct RunConfig {
   MaterialConfig material;
   SampleConfig sample;
   NeighborConfig neighbor;
+  DomainConfig domain;
   std::vector<StageConfig> stages;
   OutputConfig output;
 };

@@ -7,6 +7,8 @@
 #include <stdexcept>
 
 #include "app/checkpoint.hpp"
+#include "app/rank_reduce.hpp"
+#include "comm/distribute.hpp"
 #include "app/contact_module.hpp"
 #include "app/hdf5_snapshot.hpp"
 #include "app/signals.hpp"
@@ -67,6 +69,23 @@ double choose_timestep(const RunConfig& config, const HostParticles& p) {
 
 RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   // Everything that can fail on bad input or a bad checkpoint fails here, before any output.
+  // On several ranks the same checks run on every rank (no rank waits for one that failed).
+  const int ranks = ranks_of(MPI_COMM_WORLD);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (ranks > 1) {
+    const std::string on = " on " + std::to_string(ranks) + " ranks";
+    if (!restart.empty())
+      throw std::invalid_argument("--restart" + on + ": checkpoints hold the state of one rank; restart on one rank");
+    if (config.output.checkpoint_interval > 0)
+      throw std::invalid_argument("[output] checkpoint = " + std::to_string(config.output.checkpoint_interval) +
+                                  ": checkpoints are written by one-rank runs only; set [output] checkpoint = 0 to run" +
+                                  on);
+    if (config.output.dump_interval > 0)
+      throw std::invalid_argument("[output] dump = " + std::to_string(config.output.dump_interval) +
+                                  ": text dumps are written by one-rank runs only; use [output] snapshot (parallel "
+                                  "HDF5) to run" + on);
+  }
   std::optional<Checkpoint> checkpoint;
   InitialState initial;
   double dt = 0.0;
@@ -79,17 +98,31 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
     std::printf("restart from %s at step %lld (dt = %.6e s)\n", path.c_str(),
                 static_cast<long long>(checkpoint->state.step), dt);
   } else {
-    initial = make_initial_state(config);
-    if (initial.particles.size() == 0) throw std::runtime_error("the sample has no particles");
-    dt = choose_timestep(config, initial.particles);
+    // The sample is made (or read) on rank 0 only and dealt out below.
+    if (rank == 0) initial = make_initial_state(config);
+    long long count = static_cast<long long>(initial.particles.size());
+    MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
+    if (count == 0) throw std::runtime_error("the sample has no particles");
+    if (rank == 0) dt = choose_timestep(config, initial.particles);
+    MPI_Bcast(&dt, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    MPI_Bcast(&initial.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
   }
+  const comm::Decomposition decomposition(MPI_COMM_WORLD, config.domain.grid, initial.box);
+  SizeStatistics sizes;
+  if (rank == 0) sizes = size_statistics(initial.particles);
+  MPI_Bcast(&sizes, static_cast<int>(sizeof(SizeStatistics) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
 
   // Inputs are valid and the sample exists: only now touch the output directory.
   const std::filesystem::path out_dir(config.output.directory);
   std::filesystem::create_directories(out_dir);
-  if (!checkpoint)
+  if (!checkpoint && rank == 0)
     write_lammps_data((out_dir / "initial.data").string(), initial.box, initial.particles,
                       "polydem initial configuration");
+  const std::size_t sample_size = initial.particles.size();
+  if (ranks > 1) {
+    initial.particles = comm::scatter_particles(initial.particles, initial.box, decomposition);
+    std::printf("domain: %s over %d ranks\n", decomposition.describe().c_str(), ranks);
+  }
 
   IntegratorSettings integrator;
   integrator.gravity = Vec3{{config.gravity[0], config.gravity[1], config.gravity[2]}};
@@ -101,9 +134,10 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
     state.timestep = dt;
     state.particles.copy_from_host(initial.particles);
   }
+  state.comm = MPI_COMM_WORLD;
   Simulation simulation(std::move(state), integrator);
 
-  const double d_min = 2.0 * *std::min_element(initial.particles.radius.begin(), initial.particles.radius.end());
+  const double d_min = sizes.d_min;
   ContactSettings contact;
   contact.method = config.neighbor.method;
   contact.levels = config.neighbor.levels;
@@ -111,6 +145,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   contact.skin = config.neighbor.skin * d_min;
   contact.max_overlap_ratio = config.max_overlap;
   contact.check_interval = config.check_interval;
+  contact.halo = config.domain.halo == "single" ? comm::HaloMode::single : comm::HaloMode::multi;
   if (checkpoint) {  // the lists must be rebuilt exactly as the interrupted run built them
     contact.method = checkpoint->neighbor_method;
     contact.skin = checkpoint->skin;
@@ -120,6 +155,8 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   auto contacts = std::make_shared<ContactModule>(
       contact, physics::make_hertz_mindlin_params(material, config.material.restitution,
                                                   config.material.tangential_damping, config.material.friction));
+  // One rank or many, the same path: with one rank the exchange sends nothing.
+  contacts->set_exchange(std::make_shared<comm::GhostExchange>(decomposition, config.domain.gpu_aware));
   if (checkpoint) restore_contacts(*checkpoint, *contacts);
   std::shared_ptr<DumpOutput> dump;
   if (config.output.dump_interval > 0)
@@ -128,19 +165,19 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
                                           return contacts->contact_counts(s);
                                         });
 
-  const SizeStatistics sizes = size_statistics(initial.particles);
   std::printf("sample: %zu particles, d_min = %.6g m, d50 (by volume) = %.6g m, d_max = %.6g m, "
               "volume-weighted mean d = %.6g m\n",
-              initial.particles.size(), sizes.d_min, sizes.d50, sizes.d_max, sizes.d_volume_mean);
+              sample_size, sizes.d_min, sizes.d50, sizes.d_max, sizes.d_volume_mean);
   const std::string thermo_csv = (out_dir / "thermo.csv").string();
-  if (!checkpoint) std::filesystem::remove(thermo_csv);
+  if (!checkpoint && rank == 0) std::filesystem::remove(thermo_csv);
   std::shared_ptr<SnapshotWriter> snapshots;
   if (config.output.snapshot_interval > 0)
     snapshots = std::make_shared<SnapshotWriter>(out_dir.string(), MPI_COMM_WORLD,
                                                  checkpoint ? SnapshotWriter::Series::continued
                                                             : SnapshotWriter::Series::fresh);
-  auto checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints,
-                                                        MPI_COMM_WORLD);
+  std::shared_ptr<CheckpointWriter> checkpoints;
+  if (ranks == 1)
+    checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints, MPI_COMM_WORLD);
   install_stop_signal_handlers();
   const std::size_t first_stage =
       checkpoint ? static_cast<std::size_t>(checkpoint->extras.numbers.at("stage")) : 0;
@@ -214,8 +251,10 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
         v.insert(v.begin(), static_cast<double>(s + 1));
         return v;
       };
-      simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval, thermo_csv,
-                                                           stage_first_step, stage.steps, true, std::move(columns)));
+      // Every rank computes the (collective) thermo values; rank 0 prints and writes them.
+      simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval,
+                                                           rank == 0 ? thermo_csv : std::string(), stage_first_step,
+                                                           stage.steps, rank == 0, std::move(columns)));
       if (snapshots)
         simulation.add_module(std::make_shared<SnapshotOutput>(snapshots, config.output.snapshot_interval, contacts));
       std::shared_ptr<StepModule> stage_module = triaxial ? std::static_pointer_cast<StepModule>(triaxial)
@@ -242,10 +281,15 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       summary.steps += taken;
       const bool out_of_time = triaxial && triaxial->out_of_time();
       if (stop_requested_on_any_rank(MPI_COMM_WORLD) || out_of_time) {
-        const std::string path = checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
-        std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n",
-                    out_of_time ? "wall-time budget used" : ("stopped by " + stop_signal_name()).c_str(),
-                    path.c_str(), static_cast<long long>(simulation.state().step), out_dir.string().c_str());
+        const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + stop_signal_name();
+        if (checkpoints) {
+          const std::string path = checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
+          std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(),
+                      path.c_str(), static_cast<long long>(simulation.state().step), out_dir.string().c_str());
+        } else {
+          std::printf("%s at step %lld: no checkpoint (one-rank runs only); the snapshots hold the state\n",
+                      why.c_str(), static_cast<long long>(simulation.state().step));
+        }
         summary.stopped_early = true;
         return summary;
       }
@@ -280,16 +324,21 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
     // The state that failed the check is kept for inspection, then the error goes up.
     SimulationState& failed = simulation.state();
     const std::string path = (out_dir / "final.data").string();
-    write_lammps_data(path, failed.box, failed.particles.copy_to_host(), "polydem state at safety stop");
-    std::fprintf(stderr, "polydem: state at the stop written to %s\n", path.c_str());
+    const HostParticles all = comm::gather_particles(failed.particles, MPI_COMM_WORLD);
+    if (rank == 0) {
+      write_lammps_data(path, failed.box, all, "polydem state at safety stop");
+      std::fprintf(stderr, "polydem: state at the stop written to %s\n", path.c_str());
+    }
     throw;
   }
   std::printf("neighbor list rebuilds: %lld\n", contacts->rebuilds());
 
   SimulationState& final_state = simulation.state();
   wrap_positions(final_state.box, final_state.particles.position, final_state.particles.size());
-  write_lammps_data((out_dir / "final.data").string(), final_state.box, final_state.particles.copy_to_host(),
-                    "polydem final configuration");
+  // By global id, whatever the rank count: runs on different rank counts compare line by line.
+  const HostParticles all = comm::gather_particles(final_state.particles, MPI_COMM_WORLD);
+  if (rank == 0)
+    write_lammps_data((out_dir / "final.data").string(), final_state.box, all, "polydem final configuration");
   return summary;
 }
 

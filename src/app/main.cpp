@@ -50,6 +50,11 @@ int main(int argc, char** argv) {
   // Kokkos warns when OMP_PROC_BIND is unset; without a binding request, leave threads unbound.
   setenv("OMP_PROC_BIND", "false", 0);
   MPI_Init(&argc, &argv);
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  // One screen: rank 0 reports; the others keep stderr for their own errors.
+  if (rank != 0 && !std::freopen("/dev/null", "w", stdout)) return 1;
   std::vector<std::string> kokkos_args{argv[0]};
   if (options->threads > 0) kokkos_args.push_back(kokkos_threads_flag(options->threads));
   std::vector<char*> kokkos_argv;
@@ -68,6 +73,12 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "polydem: error: %s\n", e.what());
     status = 1;
+    // Checks of input and decomposition fail on every rank alike; anything else may have
+    // failed on one rank only, with the others waiting in a collective: end them all.
+    if (ranks > 1) {
+      std::fflush(stderr);
+      MPI_Abort(MPI_COMM_WORLD, status);
+    }
   }
   Kokkos::finalize();
   MPI_Finalize();

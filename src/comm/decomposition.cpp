@@ -10,9 +10,11 @@ namespace polydem::comm {
 std::array<int, 3> automatic_grid(int ranks, const PeriodicBox& box) {
   std::array<int, 3> best{{ranks, 1, 1}};
   double best_area = std::numeric_limits<double>::max();
-  for (int px = 1; px <= ranks; ++px) {
+  // Largest px first, then py: among equal surfaces, z (the axial direction of a triaxial test,
+  // which shortens) is split last.
+  for (int px = ranks; px >= 1; --px) {
     if (ranks % px) continue;
-    for (int py = 1; py <= ranks / px; ++py) {
+    for (int py = ranks / px; py >= 1; --py) {
       if ((ranks / px) % py) continue;
       const int pz = ranks / px / py;
       const double lx = box.length[0] / px, ly = box.length[1] / py, lz = box.length[2] / pz;

@@ -50,7 +50,7 @@ class Decomposition {
 };
 
 //! The factorisation px · py · pz = ranks with the least total subdomain surface for the box
-//! (ties: the first found, x split first).
+//! (ties: x split before y, y before z).
 std::array<int, 3> automatic_grid(int ranks, const PeriodicBox& box);
 
 }  // namespace polydem::comm

@@ -85,10 +85,11 @@ class ContactForces {
   //! Force on i of each slot's pair from the last compute() (zero where not in contact).
   const SlotVectorView& slot_force() const { return slot_force_; }
 
- private:
-  //! Holds `list` with `history` parallel to its slots and builds the transposed index.
+  //! Holds `list` with `history` parallel to its slots and builds the transposed index. Public
+  //! only because nvcc refuses extended device lambdas in private member functions.
   void install_list(const neighbor::NeighborList& list, const SlotVectorView& history);
 
+ private:
   HertzMindlinParams params_;
   neighbor::NeighborList list_;
   SlotVectorView history_;

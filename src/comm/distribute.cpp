@@ -1,0 +1,104 @@
+#include "comm/distribute.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+namespace polydem::comm {
+
+namespace {
+
+constexpr int kValues = 21;  // x, v, ω, f, τ (15), r, m, I, id, level, flags
+
+void pack(const HostParticles& p, std::size_t i, double* b) {
+  for (int d = 0; d < 3; ++d) {
+    b[d] = p.position[i][d];
+    b[3 + d] = p.velocity[i][d];
+    b[6 + d] = p.angular_velocity[i][d];
+    b[9 + d] = p.force[i][d];
+    b[12 + d] = p.torque[i][d];
+  }
+  b[15] = p.radius[i];
+  b[16] = p.mass[i];
+  b[17] = p.inertia[i];
+  b[18] = static_cast<double>(p.id[i]);
+  b[19] = p.level[i];
+  b[20] = p.flags[i];
+}
+
+HostParticles unpack(const std::vector<double>& buffer) {
+  HostParticles p;
+  const std::size_t n = buffer.size() / kValues;
+  p.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* b = &buffer[kValues * i];
+    for (int d = 0; d < 3; ++d) {
+      p.position[i][d] = b[d];
+      p.velocity[i][d] = b[3 + d];
+      p.angular_velocity[i][d] = b[6 + d];
+      p.force[i][d] = b[9 + d];
+      p.torque[i][d] = b[12 + d];
+    }
+    p.radius[i] = b[15];
+    p.mass[i] = b[16];
+    p.inertia[i] = b[17];
+    p.id[i] = static_cast<GlobalId>(b[18]);
+    p.level[i] = static_cast<int>(b[19]);
+    p.flags[i] = static_cast<int>(b[20]);
+  }
+  return p;
+}
+
+}  // namespace
+
+HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox& box, const Decomposition& dec) {
+  const int ranks = dec.ranks();
+  std::vector<int> counts(static_cast<std::size_t>(ranks), 0), displs(static_cast<std::size_t>(ranks), 0);
+  std::vector<double> send;
+  if (dec.rank() == 0) {
+    std::vector<std::vector<std::size_t>> by_rank(static_cast<std::size_t>(ranks));
+    for (std::size_t i = 0; i < on_root.size(); ++i)
+      by_rank[static_cast<std::size_t>(dec.owner_of(box, on_root.position[i]))].push_back(i);
+    send.resize(on_root.size() * kValues);
+    std::size_t k = 0;
+    for (int r = 0; r < ranks; ++r) {
+      displs[static_cast<std::size_t>(r)] = static_cast<int>(k * kValues);
+      counts[static_cast<std::size_t>(r)] = static_cast<int>(by_rank[static_cast<std::size_t>(r)].size() * kValues);
+      for (std::size_t i : by_rank[static_cast<std::size_t>(r)]) pack(on_root, i, &send[kValues * k++]);
+    }
+  }
+  int mine = 0;
+  MPI_Scatter(counts.data(), 1, MPI_INT, &mine, 1, MPI_INT, 0, dec.comm());
+  std::vector<double> receive(static_cast<std::size_t>(mine));
+  MPI_Scatterv(send.data(), counts.data(), displs.data(), MPI_DOUBLE, receive.data(), mine, MPI_DOUBLE, 0,
+               dec.comm());
+  return unpack(receive);
+}
+
+HostParticles gather_particles(const Particles& owned, MPI_Comm comm) {
+  const HostParticles mine = owned.copy_to_host();
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
+  std::vector<double> send(mine.size() * kValues);
+  for (std::size_t i = 0; i < mine.size(); ++i) pack(mine, i, &send[kValues * i]);
+  int count = static_cast<int>(send.size());
+  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+  std::vector<double> all;
+  if (rank == 0) {
+    std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
+    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
+  }
+  MPI_Gatherv(send.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm);
+  if (rank != 0) return HostParticles{};
+  HostParticles unordered = unpack(all);
+  // By global id: the file does not depend on the rank count.
+  std::vector<std::size_t> order(unordered.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return unordered.id[a] < unordered.id[b]; });
+  std::vector<double> sorted(all.size());
+  for (std::size_t k = 0; k < order.size(); ++k) pack(unordered, order[k], &sorted[kValues * k]);
+  return unpack(sorted);
+}
+
+}  // namespace polydem::comm

@@ -1,0 +1,17 @@
+#pragma once
+//! Whole samples in and out of a decomposed run, host-side and only at start-up and for final
+//! files: the root rank's sample is dealt out to the owners (scatter_particles), and the owned
+//! particles of every rank are collected on the root for a data file (gather_particles). Only
+//! the root ever holds all particles; the step loop never calls these.
+#include "comm/decomposition.hpp"
+#include "core/particles.hpp"
+
+namespace polydem::comm {
+
+//! Every rank gets the particles of `on_root` (read on rank 0 only) that lie in its subdomain.
+HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox& box, const Decomposition& dec);
+
+//! The owned particles of every rank on rank 0 (ordered by global id); other ranks get none.
+HostParticles gather_particles(const Particles& owned, MPI_Comm comm);
+
+}  // namespace polydem::comm
