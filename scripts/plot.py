@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""PNG plots of a polydem run: python3 scripts/plot.py RUN_DIR [--out DIR]
+"""PNG plots of polydem runs: python3 scripts/plot.py RUN_DIR [--out DIR], or, for runs sheared at
+several inertial numbers: python3 scripts/plot.py --series RUN_DIR... [--series RUN_DIR...] --out DIR
 
 From RUN_DIR/thermo.csv: the time series of every known column present (energies, volume,
 contacts, overlap, solid fraction), and, when the triaxial diagnostics are there, the paper's
@@ -9,6 +10,21 @@ N/<N> on log axes (Figure 12) and the connectivity histogram, contacts per parti
 C <= 6 on a linear axis, C >= 6 on a log axis).  Inputs that do not exist are skipped with a
 message.  Prints the path of every PNG written.  Needs Debian's python3-numpy and
 python3-matplotlib; python3-h5py for the snapshot figures.
+
+--series: one curve per --series group (e.g. one prepared sample, i.e. one PSD, sheared at several
+inertial numbers; --label names the curves), each run one point, the paper's Figures 9-11, 14 and
+15.  From each run's thermo.csv, shear stage (the last stage) only:
+  * the state at the end of the shear, or at eps_1 = --strain (the paper's runs end at 2 %): the
+    mean of eta, phi (solid_fraction), Z_mech and f_NR over the rows with eps_1 in
+    [(1 - w) e, e], w = --window (default 0.25: the last quarter of the strain; 0: the value
+    interpolated at e itself, the paper's point value);
+  * the run's inertial numbers I_dmax, I_d50, I_dbar: the means over the shear stage of the
+    columns i_dmax, i_d50, i_dbar (I = eps_1-dot d sqrt(rho/p), d = d_max, the median d_50 and the
+    volume-weighted mean diameter of the particles with two or more contacts).
+Values are normalised by those of the group's reference run: as in the paper, the run whose I_dmax
+is nearest 1e-3 (--reference VALUE picks another I_dmax; --reference smallest the quasi-static
+end).  Figures: 9 eta, 10 phi, 11 Z_mech, 14 f_NR (normalised and raw), against I_dmax; 15 eta
+against I_d50 and I_dbar; log I axes.  Also writes series.csv, the table behind the figures.
 """
 import argparse
 import csv
@@ -180,11 +196,234 @@ def plot_snapshot(run_dir, out_dir, written):
         save(fig, out_dir, "fig13_connectivity.png", written)
 
 
+# --series: Figures 9-11 and 14-15 of the paper, quantities at the end of the shear against I.
+INERTIAL = {
+    "i_dmax": r"inertial number $I_{d_\mathrm{max}} = \dot\varepsilon_1 d_\mathrm{max}\sqrt{\rho/p}$ (-)",
+    "i_d50": r"inertial number $I_{d_{50}} = \dot\varepsilon_1 d_{50}\sqrt{\rho/p}$ (-)",
+    "i_dbar": r"inertial number $I_{\bar d} = \dot\varepsilon_1 \bar d\sqrt{\rho/p}$ (-)",
+}
+# thermo column: symbol (matplotlib mathtext), plain-text name for series.csv.
+SERIES_QUANTITIES = {
+    "eta": (r"\eta", "eta"),
+    "solid_fraction": (r"\phi", "phi"),
+    "z_mech": (r"Z_\mathrm{mech}", "z_mech"),
+    "f_nr": (r"f_\mathrm{NR}", "f_nr"),
+}
+
+
+def summarise_run(run_dir, strain, window):
+    """One run's point: a dict of the inertial numbers and quantities, or a reason string."""
+    path = os.path.join(run_dir, "thermo.csv")
+    if not os.path.exists(path):
+        return f"no {path}"
+    data = read_thermo(path)
+    needed = ["eps_1"] + list(INERTIAL) + list(SERIES_QUANTITIES)
+    missing = [c for c in needed if c not in data]
+    if missing:
+        return f"{path} has no column {', '.join(missing)}"
+    strain_col = data["eps_1"]
+    rows = np.isfinite(strain_col)
+    if "stage" in data and len(data["stage"]) == len(strain_col) and len(strain_col) > 0:
+        rows &= data["stage"] == data["stage"][-1]
+    if np.count_nonzero(rows) < 2:
+        return f"{path}: fewer than two rows in the shear (last) stage"
+    order = np.argsort(strain_col[rows], kind="stable")
+    eps = strain_col[rows][order]
+    reached = eps[-1]
+    if reached <= 0:
+        return f"{path}: the last stage has no compressive axial strain (eps_1 <= 0)"
+    target = reached if strain is None else strain
+    if target > reached * (1 + 1e-6):
+        return (f"{path}: the shear reached eps_1 = {100 * reached:.3g} %, short of --strain "
+                f"{100 * target:.3g} %")
+    point = {"run": run_dir, "eps_1": target, "eps_1_reached": reached}
+    in_window = (eps >= (1.0 - window) * target) & (eps <= target * (1 + 1e-12)) if window > 0 else None
+    for column in SERIES_QUANTITIES:
+        y = data[column][rows][order]
+        if in_window is not None and np.count_nonzero(in_window & np.isfinite(y)) > 0:
+            point[column] = float(np.nanmean(y[in_window]))
+        else:
+            point[column] = float(np.interp(target, eps, y))
+    for column in INERTIAL:
+        values = data[column][rows]
+        values = values[np.isfinite(values) & (values > 0)]
+        if values.size == 0:
+            return f"{path}: no positive {column} in the shear stage"
+        point[column] = float(np.mean(values))
+    return point
+
+
+def reference_index(points, reference):
+    """Index of the group's reference run (see the module docstring for --reference)."""
+    imax = np.array([p["i_dmax"] for p in points])
+    if reference == "smallest":
+        return int(np.argmin(imax))
+    return int(np.argmin(np.abs(np.log10(imax) - np.log10(reference))))
+
+
+def parse_reference(text):
+    if text == "smallest":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"--reference: 'smallest' or a positive I_dmax, not {text!r}")
+    return value
+
+
+def default_label(run_dirs, k):
+    parent = os.path.commonpath([os.path.abspath(d) for d in run_dirs]) if run_dirs else ""
+    if len(run_dirs) > 1 and parent not in ("", os.sep):
+        return os.path.basename(parent)
+    return f"series {k + 1}"
+
+
+def plot_series(groups, labels, out_dir, strain, window, reference, written):
+    """groups: lists of run directories; each group becomes one curve.  Returns an exit status."""
+    curves = []
+    for label, run_dirs in zip(labels, groups):
+        points = []
+        for run_dir in run_dirs:
+            point = summarise_run(run_dir, strain, window)
+            if isinstance(point, str):
+                print(f"plot.py: skipping {run_dir}: {point}")
+            else:
+                points.append(point)
+        if not points:
+            print(f"plot.py: series {label!r}: no usable runs")
+            continue
+        points.sort(key=lambda p: p["i_dmax"])
+        ref = points[reference_index(points, reference)]
+        if len(points) < 2:
+            print(f"plot.py: series {label!r} has a single run: its normalised values are all 1")
+        if reference != "smallest" and abs(np.log10(ref["i_dmax"] / reference)) > 0.5:
+            print(f"plot.py: series {label!r}: no run near I_dmax = {reference:g}; normalising by the "
+                  f"nearest, I_dmax = {ref['i_dmax']:.3g}")
+        for p in points:
+            for column in SERIES_QUANTITIES:
+                p[column + "_norm"] = p[column] / ref[column] if ref[column] != 0 else float("nan")
+        reached = [p["eps_1"] for p in points]
+        if max(reached) > 1.1 * min(reached):
+            print(f"plot.py: series {label!r}: the runs are compared at different axial strains "
+                  f"({100 * min(reached):.3g} to {100 * max(reached):.3g} %); --strain sets one")
+        curves.append((label, points, ref))
+    if not curves:
+        return 1
+
+    table = os.path.join(out_dir, "series.csv")
+    with open(table, "w", newline="") as f:
+        out = csv.writer(f)
+        head = ["series", "run", "reference", "eps_1"] + list(INERTIAL)
+        for column, (_, name) in SERIES_QUANTITIES.items():
+            head += [name, name + "_normalised"]
+        out.writerow(head)
+        for label, points, ref in curves:
+            for p in points:
+                row = [label, p["run"], int(p is ref), f"{p['eps_1']:.6g}"]
+                row += [f"{p[c]:.6g}" for c in INERTIAL]
+                for column in SERIES_QUANTITIES:
+                    row += [f"{p[column]:.6g}", f"{p[column + '_norm']:.6g}"]
+                out.writerow(row)
+
+    if strain is None:
+        at = r"end of shear"
+    else:
+        at = rf"$\varepsilon_1$ = {100 * strain:.3g} %"
+    how = f"mean over the last {100 * window:.3g} % of the strain" if window > 0 else "point value"
+    ref_text = (r"the smallest $I_{d_\mathrm{max}}$" if reference == "smallest"
+                else rf"$I_{{d_\mathrm{{max}}}}$ nearest {reference:g}")
+    title = f"at {at} ({how});\nnormalised by the run at {ref_text}"
+
+    labels_given = any(not label.startswith("series ") for label, _, _ in curves)
+
+    def draw(ax, x_column, column, normalised):
+        for label, points, ref in curves:
+            x = [p[x_column] for p in points]
+            y = [p[column + "_norm"] if normalised else p[column] for p in points]
+            ax.plot(x, y, "o-", ms=5, lw=1.2, label=label)
+        ax.set_xscale("log")
+        ax.set_xlabel(INERTIAL[x_column])
+        symbol = SERIES_QUANTITIES[column][0]
+        if normalised:
+            ax.axhline(1.0, color="0.5", lw=0.8, ls="--")
+            ax.set_ylabel(rf"normalised ${symbol}\,/\,{symbol}^\mathrm{{ref}}$ (-)")
+        else:
+            ax.set_ylabel(rf"${symbol}$ (-)")
+        ax.grid(alpha=0.3, which="both")
+        if len(curves) > 1 or labels_given:
+            ax.legend(fontsize=8)
+
+    for column, name in (("eta", "fig9_eta_vs_I.png"), ("solid_fraction", "fig10_phi_vs_I.png"),
+                         ("z_mech", "fig11_z_mech_vs_I.png")):
+        fig, ax = plt.subplots(figsize=(5.5, 4.2))
+        draw(ax, "i_dmax", column, True)
+        ax.set_title(title, fontsize=7)
+        save(fig, out_dir, name, written)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.2))
+    draw(a, "i_dmax", "f_nr", True)
+    a.set_title("(a) normalised", fontsize=9)
+    draw(b, "i_dmax", "f_nr", False)
+    b.set_title("(b) raw values", fontsize=9)
+    fig.suptitle(title, fontsize=8)
+    save(fig, out_dir, "fig14_f_nr_vs_I.png", written)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
+    draw(a, "i_d50", "eta", True)
+    a.set_title(r"(a) $I_{d_{50}}$", fontsize=9)
+    draw(b, "i_dbar", "eta", True)
+    b.set_title(r"(b) $I_{\bar d}$", fontsize=9)
+    fig.suptitle(title, fontsize=8)
+    save(fig, out_dir, "fig15_eta_vs_I_d50_dbar.png", written)
+    written.append(table)
+    return 0
+
+
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", help="a polydem output directory")
-    parser.add_argument("--out", help="where the PNGs go (default: RUN_DIR/plots)")
+    parser = argparse.ArgumentParser(description=" ".join(__doc__.splitlines()[:2]),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog="\n".join(__doc__.splitlines()[2:]))
+    parser.add_argument("run_dir", nargs="?", help="a polydem output directory")
+    parser.add_argument("--out", help="where the PNGs go (default: RUN_DIR/plots; required with --series)")
+    parser.add_argument("--series", nargs="+", action="append", metavar="RUN_DIR",
+                        help="output directories of runs at several inertial numbers: one curve; repeat "
+                             "for more curves")
+    parser.add_argument("--label", action="append", help="the name of each --series curve, in order")
+    parser.add_argument("--strain", type=float,
+                        help="axial strain eps_1 at which to compare the runs (e.g. 0.02, the paper's); "
+                             "default: the end of each run's shear")
+    parser.add_argument("--window", type=float, default=0.25,
+                        help="average over eps_1 in [(1 - WINDOW) e, e] (default 0.25; 0: the value at e)")
+    parser.add_argument("--reference", type=parse_reference, default=1e-3,
+                        help="normalise by the run whose I_dmax is nearest this value (default 1e-3, the "
+                             "paper's), or 'smallest'")
     args = parser.parse_args()
+    if args.series:
+        if args.run_dir is not None:
+            parser.error("give either RUN_DIR or --series, not both")
+        if not args.out:
+            parser.error("--series needs --out DIR")
+        if args.label and len(args.label) != len(args.series):
+            parser.error(f"{len(args.label)} --label for {len(args.series)} --series")
+        if not 0.0 <= args.window < 1.0:
+            parser.error("--window must be in [0, 1)")
+        if args.strain is not None and not args.strain > 0:
+            parser.error("--strain must be positive")
+        for run_dir in (d for group in args.series for d in group):
+            if not os.path.isdir(run_dir):
+                print(f"plot.py: {run_dir} is not a directory", file=sys.stderr)
+                return 2
+        labels = args.label or [default_label(group, k) for k, group in enumerate(args.series)]
+        os.makedirs(args.out, exist_ok=True)
+        written = []
+        status = plot_series(args.series, labels, args.out, args.strain, args.window, args.reference, written)
+        for path in written:
+            print(path)
+        if status != 0:
+            print("plot.py: no run of the series could be plotted", file=sys.stderr)
+        return status
+    if args.run_dir is None:
+        parser.error("give RUN_DIR, or --series RUN_DIR...")
     if not os.path.isdir(args.run_dir):
         print(f"plot.py: {args.run_dir} is not a directory", file=sys.stderr)
         return 2
