@@ -34,8 +34,4 @@ if run 2 --set output.directory='"bad"' --set 'domain.grid=[3,1,1]' > bad.log 2>
   echo "a 3 x 1 x 1 grid on 2 ranks was accepted"; exit 1; fi
 grep -q "\[domain\] grid = \[3, 1, 1\] needs 3 ranks but the run has 2" bad.log || { cat bad.log; exit 1; }
 [ ! -e bad ] || { echo "output written before the error"; exit 1; }
-# Checkpoints are one-rank only: refused up front.
-if run 2 --set output.directory='"ckpt"' --set output.checkpoint=100 > ckpt.log 2>&1; then
-  echo "checkpoints on 2 ranks were accepted"; exit 1; fi
-grep -q "\[output\] checkpoint = 100: checkpoints are written by one-rank runs only" ckpt.log || { cat ckpt.log; exit 1; }
 echo "cli_mpi_ranks: OK"

@@ -5,11 +5,14 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <stdexcept>
 
 #include "app/atomic_file.hpp"
 #include "app/hdf5_io.hpp"
+#include "app/rank_reduce.hpp"
+#include "comm/distribute.hpp"
 
 namespace polydem::app {
 
@@ -86,6 +89,9 @@ struct HostArrays {
   std::vector<int> level, flags;
   std::vector<int> offsets, neighbors;
   std::vector<double> history, reference_position;
+  std::vector<std::int64_t> rank_counts, record_carrier, record_partner;
+  std::vector<int> rank_levels;
+  std::vector<double> record_value;
 
   std::int64_t checksum() const {
     Checksum c;
@@ -98,6 +104,11 @@ struct HostArrays {
     c.add(neighbors);
     c.add(history);
     c.add(reference_position);
+    c.add(rank_counts);
+    c.add(rank_levels);
+    c.add(record_carrier);
+    c.add(record_partner);
+    c.add(record_value);
     return c.value();
   }
 };
@@ -105,6 +116,38 @@ struct HostArrays {
 const std::regex& checkpoint_pattern() {
   static const std::regex pattern(R"(checkpoint_(\d+)\.h5)");
   return pattern;
+}
+
+//! The history of `contacts` as records by global id (host), for a checkpoint.
+void host_records(const SimulationState& state, const ContactModule& contacts, std::vector<GlobalId>& carrier,
+                  std::vector<GlobalId>& partner, std::vector<double>& value) {
+  const PairRecords r = contacts.forces().history_records(state.particles);
+  const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), state.particles.id);
+  const auto c = Kokkos::create_mirror_view_and_copy(HostSpace(), r.carrier);
+  const auto p = Kokkos::create_mirror_view_and_copy(HostSpace(), r.partner);
+  const auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), r.value);
+  for (int k = 0; k < r.count; ++k) {
+    carrier.push_back(ids(c(k)));
+    partner.push_back(p(k));
+    for (int d = 0; d < 3; ++d) value.push_back(v(k, d));
+  }
+}
+
+template <class T>
+std::vector<T> gather_vector(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
+  int count = static_cast<int>(mine.size());
+  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+  std::vector<T> all;
+  if (rank == 0) {
+    for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
+    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
+  }
+  MPI_Gatherv(mine.data(), count, type, all.data(), counts.data(), displs.data(), type, 0, comm);
+  return all;
 }
 
 }  // namespace
@@ -120,6 +163,10 @@ Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule&
   c.neighbor_levels = contacts.levels_in_use();
   c.skin = contacts.settings().skin;
   c.extras = std::move(extras);
+  c.ranks = 1;
+  c.rank_counts = {static_cast<std::int64_t>(state.particles.size())};
+  c.rank_levels = {c.neighbor_levels};
+  host_records(state, contacts, c.record_carrier, c.record_partner, c.record_value);
   return c;
 }
 
@@ -141,6 +188,11 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
   a.neighbors = to_host(c.list.neighbors);
   a.history = to_host_rows(c.tangential_history);
   a.reference_position = to_host_rows(c.rebuild.position);
+  a.rank_counts = c.rank_counts;
+  a.rank_levels = c.rank_levels;
+  a.record_carrier = c.record_carrier;
+  a.record_partner = c.record_partner;
+  a.record_value = c.record_value;
 
   const std::string temporary = h5::temporary_name(path, MPI_COMM_NULL);
   try {
@@ -151,6 +203,10 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
     };
     const hid_t root = f.id();
     h5::write_attribute(f, root, "format_version", kCheckpointFormatVersion);
+    h5::write_attribute(f, root, "ranks", static_cast<std::int64_t>(c.ranks));
+    h5::write_attribute(f, root, "grid", std::array<double, 3>{{static_cast<double>(c.grid[0]),
+                                                                static_cast<double>(c.grid[1]),
+                                                                static_cast<double>(c.grid[2])}});
     h5::write_attribute(f, root, "particles", particles.total);
     h5::write_attribute(f, root, "step", static_cast<std::int64_t>(c.state.step));
     h5::write_attribute(f, root, "time", c.state.time);
@@ -173,6 +229,13 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
       h5::write_rows(f, g, "inertia", particles, 1, a.inertia.data());
       h5::write_rows(f, g, "level", particles, 1, a.level.data());
       h5::write_rows(f, g, "flags", particles, 1, a.flags.data());
+      h5::write_rows(f, g, "rank_counts", block(a.rank_counts.size()), 1, a.rank_counts.data());
+    }
+    {
+      const h5::Handle g = f.create_group("records");
+      h5::write_rows(f, g, "carrier", block(a.record_carrier.size()), 1, a.record_carrier.data());
+      h5::write_rows(f, g, "partner", block(a.record_partner.size()), 1, a.record_partner.data());
+      h5::write_rows(f, g, "value", block(a.record_value.size() / 3), 3, a.record_value.data());
     }
     {
       const h5::Handle g = f.create_group("neighbor");
@@ -184,6 +247,7 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
       h5::write_rows(f, g, "offsets", block(a.offsets.size()), 1, a.offsets.data());
       h5::write_rows(f, g, "neighbors", block(a.neighbors.size()), 1, a.neighbors.data());
       h5::write_rows(f, g, "tangential_history", block(a.history.size() / 3), 3, a.history.data());
+      h5::write_rows(f, g, "rank_levels", block(a.rank_levels.size()), 1, a.rank_levels.data());
     }
     {
       const h5::Handle g = f.create_group("rebuild");
@@ -253,6 +317,7 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       a.inertia = h5::read_doubles(f, g, "inertia", 1);
       a.level = h5::read_ints(f, g, "level", 1);
       a.flags = h5::read_ints(f, g, "flags", 1);
+      a.rank_counts = h5::read_int64s(f, g, "rank_counts", 1);
       const std::size_t rows = static_cast<std::size_t>(n);
       for (std::size_t size : {a.id.size(), a.radius.size(), a.mass.size(), a.inertia.size(), a.level.size(),
                                a.flags.size(), a.position.size() / 3, a.velocity.size() / 3,
@@ -271,11 +336,32 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       a.offsets = h5::read_ints(f, g, "offsets", 1);
       a.neighbors = h5::read_ints(f, g, "neighbors", 1);
       a.history = h5::read_doubles(f, g, "tangential_history", 3);
+      a.rank_levels = h5::read_ints(f, g, "rank_levels", 1);
       const bool built = c.list.count > 0;
       if (built && (c.list.count != n || a.offsets.size() != static_cast<std::size_t>(n) + 1 ||
                     a.offsets.back() != static_cast<int>(a.neighbors.size())))
         fail("the neighbor list does not match the particle count");
       if (a.history.size() != 3 * a.neighbors.size()) fail("the tangential history does not match the list");
+    }
+    {
+      const h5::Handle g = f.open_group("records");
+      a.record_carrier = h5::read_int64s(f, g, "carrier", 1);
+      a.record_partner = h5::read_int64s(f, g, "partner", 1);
+      a.record_value = h5::read_doubles(f, g, "value", 3);
+      if (a.record_partner.size() != a.record_carrier.size() || a.record_value.size() != 3 * a.record_carrier.size())
+        fail("the pair records are inconsistent");
+    }
+    c.ranks = static_cast<int>(h5::read_int_attribute(f, root, "ranks"));
+    {
+      const auto g = h5::read_vec3_attribute(f, root, "grid");
+      c.grid = {{static_cast<int>(g[0]), static_cast<int>(g[1]), static_cast<int>(g[2])}};
+    }
+    {
+      std::int64_t sum = 0;
+      for (std::int64_t k : a.rank_counts) sum += k;
+      if (c.ranks < 1 || a.rank_counts.size() != static_cast<std::size_t>(c.ranks) || sum != n ||
+          a.rank_levels.size() != static_cast<std::size_t>(c.ranks))
+        fail("the per-rank counts do not match the particle count and the rank count");
     }
     {
       const h5::Handle g = f.open_group("rebuild");
@@ -325,6 +411,11 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     c.list.neighbors = to_device(a.neighbors, "neighbor::neighbors");
     c.tangential_history = to_device_rows(a.history, "tangential_history");
     c.rebuild.position = to_device_rows(a.reference_position, "neighbor::reference_position");
+    c.rank_counts = a.rank_counts;
+    c.rank_levels = a.rank_levels;
+    c.record_carrier = a.record_carrier;
+    c.record_partner = a.record_partner;
+    c.record_value = a.record_value;
     return c;
   } catch (const std::runtime_error& e) {
     const std::string what = e.what();
@@ -344,22 +435,172 @@ void restore_contacts(const Checkpoint& c, ContactModule& contacts) {
   if (s.skin != c.skin)
     refuse("the contact module's skin is " + std::to_string(s.skin) + " m, the checkpoint's " +
            std::to_string(c.skin) + " m");
+  contacts.set_friction(c.friction);
+  if (!c.has_list()) {
+    // Records by id -> carriers' indices in this rank's particles.
+    const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), c.state.particles.id);
+    std::map<GlobalId, int> index;
+    for (int i = 0; i < c.state.particles.size(); ++i) index[ids(i)] = i;
+    std::vector<std::size_t> mine;
+    for (std::size_t k = 0; k < c.record_carrier.size(); ++k)
+      if (index.count(c.record_carrier[k])) mine.push_back(k);
+    PairRecords records(static_cast<int>(mine.size()));
+    auto carrier = Kokkos::create_mirror_view(records.carrier);
+    auto partner = Kokkos::create_mirror_view(records.partner);
+    auto value = Kokkos::create_mirror_view(records.value);
+    for (std::size_t m = 0; m < mine.size(); ++m) {
+      carrier(m) = index.at(c.record_carrier[mine[m]]);
+      partner(m) = c.record_partner[mine[m]];
+      for (int d = 0; d < 3; ++d) value(m, d) = c.record_value[3 * mine[m] + static_cast<std::size_t>(d)];
+    }
+    Kokkos::deep_copy(records.carrier, carrier);
+    Kokkos::deep_copy(records.partner, partner);
+    Kokkos::deep_copy(records.value, value);
+    contacts.restore_records(records);
+    return;
+  }
   if (s.method == "multi" && s.levels != c.neighbor_levels)
     refuse("make the contact module with levels = " + std::to_string(c.neighbor_levels) +
            " (the count the checkpointed run used), not " + std::to_string(s.levels));
   contacts.restore(c.list, c.tangential_history, c.rebuild);
-  contacts.set_friction(c.friction);
+}
+
+namespace {
+void broadcast_string(std::string& s, MPI_Comm comm) {
+  int n = static_cast<int>(s.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, comm);
+  s.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(s.data(), n, MPI_CHAR, 0, comm);
+}
+template <class T>
+void broadcast_vector(std::vector<T>& v, MPI_Datatype type, MPI_Comm comm) {
+  long long n = static_cast<long long>(v.size());
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, 0, comm);
+  v.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(v.data(), static_cast<int>(n), type, 0, comm);
+}
+}  // namespace
+
+Checkpoint distribute_checkpoint(const Checkpoint* on_root, const comm::Decomposition& dec) {
+  MPI_Comm comm = dec.comm();
+  const bool root = dec.rank() == 0;
+  Checkpoint c;
+  HostParticles all;
+  if (root) {
+    c.state.box = on_root->state.box;
+    c.state.step = on_root->state.step;
+    c.state.time = on_root->state.time;
+    c.state.timestep = on_root->state.timestep;
+    c.friction = on_root->friction;
+    c.neighbor_method = on_root->neighbor_method;
+    c.neighbor_levels = on_root->neighbor_levels;
+    c.skin = on_root->skin;
+    c.extras = on_root->extras;
+    c.ranks = on_root->ranks;
+    c.grid = on_root->grid;
+    c.rank_counts = on_root->rank_counts;
+    c.rank_levels = on_root->rank_levels;
+    all = on_root->state.particles.copy_to_host();
+  }
+  MPI_Bcast(&c.state.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, comm);
+  long long step = c.state.step;
+  MPI_Bcast(&step, 1, MPI_LONG_LONG, 0, comm);
+  c.state.step = step;
+  double scalars[4] = {c.state.time, c.state.timestep, c.friction, c.skin};
+  MPI_Bcast(scalars, 4, MPI_DOUBLE, 0, comm);
+  c.state.time = scalars[0];
+  c.state.timestep = scalars[1];
+  c.friction = scalars[2];
+  c.skin = scalars[3];
+  MPI_Bcast(&c.ranks, 1, MPI_INT, 0, comm);
+  MPI_Bcast(c.grid.data(), 3, MPI_INT, 0, comm);
+  broadcast_string(c.neighbor_method, comm);
+  broadcast_vector(c.rank_counts, MPI_LONG_LONG, comm);
+  broadcast_vector(c.rank_levels, MPI_INT, comm);
+  {
+    std::vector<std::string> keys;
+    std::vector<double> values;
+    std::vector<std::string> string_keys, string_values;
+    for (const auto& [k, v] : c.extras.numbers) {
+      keys.push_back(k);
+      values.push_back(v);
+    }
+    for (const auto& [k, v] : c.extras.strings) {
+      string_keys.push_back(k);
+      string_values.push_back(v);
+    }
+    std::string joined;
+    for (const auto* list : {&keys, &string_keys, &string_values})
+      for (const auto& s : *list) joined += s + '\n';
+    broadcast_string(joined, comm);
+    broadcast_vector(values, MPI_DOUBLE, comm);
+    int sizes[3] = {static_cast<int>(keys.size()), static_cast<int>(string_keys.size()),
+                    static_cast<int>(string_values.size())};
+    MPI_Bcast(sizes, 3, MPI_INT, 0, comm);
+    std::vector<std::string> words;
+    std::size_t start = 0;
+    for (std::size_t k = 0; k < joined.size(); ++k)
+      if (joined[k] == '\n') {
+        words.push_back(joined.substr(start, k - start));
+        start = k + 1;
+      }
+    c.extras = CheckpointExtras{};
+    for (int k = 0; k < sizes[0]; ++k) c.extras.numbers[words[static_cast<std::size_t>(k)]] = values[static_cast<std::size_t>(k)];
+    for (int k = 0; k < sizes[1]; ++k)
+      c.extras.strings[words[static_cast<std::size_t>(sizes[0] + k)]] = words[static_cast<std::size_t>(sizes[0] + sizes[1] + k)];
+  }
+  // The writer's rank count keeps each rank's run of particles in its order (bitwise continuation);
+  // any other count deals them out by position.
+  const bool same_ranks = c.ranks == dec.ranks() && c.grid == dec.grid();
+  c.neighbor_levels = same_ranks ? c.rank_levels[static_cast<std::size_t>(dec.rank())] : c.rank_levels[0];
+  std::vector<int> destination;
+  std::map<GlobalId, int> destination_of;
+  if (root) {
+    std::size_t i = 0;
+    for (std::size_t r = 0; r < c.rank_counts.size(); ++r)
+      for (std::int64_t k = 0; k < c.rank_counts[r]; ++k, ++i)
+        destination.push_back(same_ranks ? static_cast<int>(r) : dec.owner_of(c.state.box, all.position[i]));
+    for (std::size_t j = 0; j < all.size(); ++j) destination_of[all.id[j]] = destination[j];
+  }
+  c.state.particles.copy_from_host(comm::scatter_particles_to(all, destination, comm));
+  // Records follow their carriers: packed (carrier, partner, value) per destination rank.
+  {
+    std::vector<int> counts(static_cast<std::size_t>(dec.ranks()), 0), displs(counts.size(), 0);
+    std::vector<double> send;
+    if (root) {
+      std::vector<std::vector<std::size_t>> by_rank(counts.size());
+      for (std::size_t k = 0; k < on_root->record_carrier.size(); ++k)
+        by_rank[static_cast<std::size_t>(destination_of.at(on_root->record_carrier[k]))].push_back(k);
+      for (std::size_t r = 0; r < by_rank.size(); ++r) {
+        displs[r] = static_cast<int>(send.size());
+        for (std::size_t k : by_rank[r]) {
+          send.push_back(static_cast<double>(on_root->record_carrier[k]));
+          send.push_back(static_cast<double>(on_root->record_partner[k]));
+          for (int d = 0; d < 3; ++d) send.push_back(on_root->record_value[3 * k + static_cast<std::size_t>(d)]);
+        }
+        counts[r] = static_cast<int>(send.size()) - displs[r];
+      }
+    }
+    int mine = 0;
+    MPI_Scatter(counts.data(), 1, MPI_INT, &mine, 1, MPI_INT, 0, comm);
+    std::vector<double> receive(static_cast<std::size_t>(mine));
+    MPI_Scatterv(send.data(), counts.data(), displs.data(), MPI_DOUBLE, receive.data(), mine, MPI_DOUBLE, 0, comm);
+    for (std::size_t k = 0; k + 5 <= receive.size(); k += 5) {
+      c.record_carrier.push_back(static_cast<GlobalId>(receive[k]));
+      c.record_partner.push_back(static_cast<GlobalId>(receive[k + 1]));
+      for (int d = 0; d < 3; ++d) c.record_value.push_back(receive[k + 2 + static_cast<std::size_t>(d)]);
+    }
+  }
+  c.list = neighbor::NeighborList{};  // rebuilt from the records
+  return c;
 }
 
 CheckpointWriter::CheckpointWriter(std::string directory, int keep, MPI_Comm comm)
     : directory_(std::move(directory)), keep_(keep), comm_(comm) {
   if (keep_ < 1) throw std::invalid_argument("CheckpointWriter: keep at least one checkpoint");
-  int ranks = 1;
-  MPI_Comm_size(comm_, &ranks);
-  if (ranks > 1)
-    throw std::runtime_error("checkpoints (format version " + std::to_string(kCheckpointFormatVersion) +
-                             ") hold the state of one rank; this run has " + std::to_string(ranks));
-  fs::create_directories(directory_);
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  if (rank == 0) fs::create_directories(directory_);
 }
 
 std::string CheckpointWriter::file_name(std::int64_t step) {
@@ -372,7 +613,52 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
                                     const CheckpointExtras& extras) {
   const std::string name = file_name(state.step);
   const std::string path = directory_ + "/" + name;
-  write_checkpoint_file(path, capture_checkpoint(state, contacts, extras));
+  const int ranks = ranks_of(comm_);
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  if (ranks == 1) {
+    write_checkpoint_file(path, capture_checkpoint(state, contacts, extras));
+  } else {
+    // Everything to rank 0, rank by rank in each rank's particle order; the records by id.
+    Checkpoint c;
+    c.state.box = state.box;
+    c.state.step = state.step;
+    c.state.time = state.time;
+    c.state.timestep = state.timestep;
+    c.friction = contacts.forces().params().friction;
+    c.neighbor_method = contacts.settings().method;
+    c.neighbor_levels = contacts.levels_in_use();
+    c.skin = contacts.settings().skin;
+    c.extras = extras;
+    c.ranks = ranks;
+    if (contacts.exchange()) c.grid = contacts.exchange()->decomposition().grid();
+    std::vector<GlobalId> carrier, partner;
+    std::vector<double> value;
+    host_records(state, contacts, carrier, partner, value);
+    c.record_carrier = gather_vector(carrier, MPI_INT64_T, comm_);
+    c.record_partner = gather_vector(partner, MPI_INT64_T, comm_);
+    c.record_value = gather_vector(value, MPI_DOUBLE, comm_);
+    const std::vector<std::int64_t> count{static_cast<std::int64_t>(state.particles.size())};
+    c.rank_counts = gather_vector(count, MPI_INT64_T, comm_);
+    c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
+    const HostParticles all = comm::gather_particles(state.particles, comm_, false);
+    int failed = 0;
+    std::string why;
+    if (rank == 0) {
+      try {
+        c.state.particles.copy_from_host(all);
+        c.list.offsets = IndexView("neighbor::offsets", 1);
+        c.list.neighbors = IndexView("neighbor::neighbors", 0);
+        write_checkpoint_file(path, c);
+      } catch (const std::exception& e) {
+        failed = 1;
+        why = e.what();
+      }
+    }
+    MPI_Bcast(&failed, 1, MPI_INT, 0, comm_);
+    if (failed) throw std::runtime_error(rank == 0 ? why : "checkpoint '" + path + "': the write on rank 0 failed");
+  }
+  if (rank == 0) {
   {
     AtomicFile latest(directory_ + "/latest");
     latest.stream() << name << "\n";
@@ -394,18 +680,23 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
   std::sort(found.begin(), found.end());
   for (std::size_t k = 0; k + static_cast<std::size_t>(keep_) < found.size(); ++k)
     if (found[k].second.filename() != name) fs::remove(found[k].second);
+  }
+  if (ranks > 1) MPI_Barrier(comm_);  // the file and `latest` exist before any rank goes on
   return path;
 }
 
 CheckpointOutput::CheckpointOutput(std::shared_ptr<CheckpointWriter> writer, std::int64_t interval_steps,
-                                   std::shared_ptr<const ContactModule> contacts, ExtrasSource extras)
+                                   std::shared_ptr<ContactModule> contacts, ExtrasSource extras)
     : writer_(std::move(writer)), interval_(interval_steps), contacts_(std::move(contacts)),
       extras_(std::move(extras)) {
   if (interval_ <= 0) throw std::invalid_argument("CheckpointOutput: the interval must be at least one step");
 }
 
 void CheckpointOutput::end_of_step(SimulationState& state) {
-  if (state.step % interval_ == 0) writer_->write(state, *contacts_, extras_ ? extras_(state) : CheckpointExtras{});
+  if (state.step % interval_ != 0) return;
+  writer_->write(state, *contacts_, extras_ ? extras_(state) : CheckpointExtras{});
+  // Several ranks: no list in the file, so a restart rebuilds; the run does so too, here.
+  if (ranks_of(state.comm) > 1) contacts_->request_rebuild();
 }
 
 std::string latest_checkpoint(const std::string& directory) {

@@ -21,12 +21,15 @@ ContactModule::ContactModule(const ContactSettings& settings, const physics::Her
 // owned particles and ghosts and takes each pair's history back from its carrier's records.
 void ContactModule::rebuild(SimulationState& state) {
   Particles& particles = state.particles;
-  PairRecords records = built_ ? forces_.history_records(particles) : PairRecords(0);
+  PairRecords records = pending_records_ ? records_ : built_ ? forces_.history_records(particles) : PairRecords(0);
+  pending_records_ = false;
+  records_ = PairRecords();
+  rebuild_requested_ = false;
   particles.resize_ghosts(0);
   wrap_positions(state.box, particles.position, particles.size());
   if (exchange_) {
     const comm::HaloTable halos =
-        comm::make_halo_table(exchange_->comm(), particles, settings_.skin, settings_.levels, settings_.halo);
+        comm::make_halo_table(exchange_->comm(), particles, settings_.skin, settings_.halo_levels, settings_.halo);
     // The same check on every rank (the table is global), before anything that could wait.
     neighbor::require_box_fits(state.box, halos.largest());
     exchange_->set_halos(halos, settings_.skin);
@@ -93,12 +96,19 @@ void ContactModule::restore(const neighbor::NeighborList& list, const physics::S
   built_ = true;
 }
 
+void ContactModule::restore_records(const PairRecords& records) {
+  records_ = records;
+  pending_records_ = true;
+  rebuild_requested_ = true;
+  built_ = true;  // levels were printed by the run being continued
+}
+
 void ContactModule::setup(SimulationState& state) {
   if (!built_) rebuild(state);
 }
 
 void ContactModule::pre_force(SimulationState& state) {
-  bool rebuild_now = !built_ || criterion_.needs_rebuild(state.particles, state.box);
+  bool rebuild_now = !built_ || rebuild_requested_ || criterion_.needs_rebuild(state.particles, state.box);
   if (exchange_) rebuild_now = any_rank(exchange_->comm(), rebuild_now);  // every rank rebuilds together
   if (rebuild_now) rebuild(state);
   else if (exchange_) exchange_->forward(state.particles);

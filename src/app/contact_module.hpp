@@ -29,6 +29,10 @@ struct ContactSettings {
   double max_overlap_ratio = 0.05;  //!< stop when δ / min(r_i, r_j) exceeds this
   std::int64_t check_interval = 100;  //!< steps between safety checks
   comm::HaloMode halo = comm::HaloMode::multi;  //!< ghost halos per size level, or one for all
+  //! Size levels of the halo table (0: one per doubling of the cut-off range). Kept apart from
+  //! `levels` because a restart fixes the search's level count to the automatic choice it made,
+  //! and the ghosts (hence every sum's order) must stay those of the run being continued.
+  int halo_levels = 0;
 };
 
 class ContactModule : public StepModule {
@@ -68,6 +72,13 @@ class ContactModule : public StepModule {
   //! rebuild exactly as the saved run would have, and setup() builds nothing.
   void restore(const neighbor::NeighborList& list, const physics::SlotVectorView& history,
                const neighbor::RebuildReference& reference);
+  //! Continue from saved pair records instead (a restart on several ranks, or on another rank
+  //! count): the next pre_force rebuilds the lists and every pair takes its history from them.
+  //! `records` carriers are indices of the owned particles of the state being continued.
+  void restore_records(const PairRecords& records);
+  //! The next pre_force rebuilds the lists whatever the criterion says (after a multi-rank
+  //! checkpoint, so that the run and its restart take the same path on).
+  void request_rebuild() { rebuild_requested_ = true; }
   //! Runs the safety check now; throws SafetyStop naming the particles and the step.
   void check_safety(const SimulationState& state) const;
 
@@ -80,6 +91,9 @@ class ContactModule : public StepModule {
   physics::ContactForces forces_;
   std::shared_ptr<comm::GhostExchange> exchange_;
   bool built_ = false;
+  bool rebuild_requested_ = false;
+  bool pending_records_ = false;  //!< restore_records() was called: rebuild from records_
+  PairRecords records_;
 };
 
 }  // namespace polydem::app

@@ -75,12 +75,6 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   if (ranks > 1) {
     const std::string on = " on " + std::to_string(ranks) + " ranks";
-    if (!restart.empty())
-      throw std::invalid_argument("--restart" + on + ": checkpoints hold the state of one rank; restart on one rank");
-    if (config.output.checkpoint_interval > 0)
-      throw std::invalid_argument("[output] checkpoint = " + std::to_string(config.output.checkpoint_interval) +
-                                  ": checkpoints are written by one-rank runs only; set [output] checkpoint = 0 to run" +
-                                  on);
     if (config.output.dump_interval > 0)
       throw std::invalid_argument("[output] dump = " + std::to_string(config.output.dump_interval) +
                                   ": text dumps are written by one-rank runs only; use [output] snapshot (parallel "
@@ -90,13 +84,35 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   InitialState initial;
   double dt = 0.0;
   if (!restart.empty()) {
+    // Rank 0 reads the file; on several ranks it deals the state out (distribute_checkpoint).
+    // A failure to read is reported on every rank, so that none waits for the others.
     const std::string path = std::filesystem::is_directory(restart) ? latest_checkpoint(restart) : restart;
-    checkpoint = load_checkpoint(path);
+    std::string why;
+    if (rank == 0) {
+      try {
+        checkpoint = load_checkpoint(path);
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
+    }
+    int failed = rank == 0 && !checkpoint ? 1 : 0;
+    MPI_Bcast(&failed, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    if (failed) throw std::runtime_error(rank == 0 ? why : "restart: rank 0 could not read " + path);
+    if (rank == 0) initial.particles = checkpoint->state.particles.copy_to_host();
+    if (ranks > 1) {
+      // Every rank learns the box first (the automatic grid depends on it).
+      PeriodicBox box = rank == 0 ? checkpoint->state.box : PeriodicBox{};
+      MPI_Bcast(&box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+      const comm::Decomposition d(MPI_COMM_WORLD, config.domain.grid, box);
+      const Checkpoint* root_copy = rank == 0 ? &*checkpoint : nullptr;
+      Checkpoint part = distribute_checkpoint(root_copy, d);
+      checkpoint = std::move(part);
+    }
     initial.box = checkpoint->state.box;
-    initial.particles = checkpoint->state.particles.copy_to_host();
     dt = checkpoint->state.timestep;
-    std::printf("restart from %s at step %lld (dt = %.6e s)\n", path.c_str(),
-                static_cast<long long>(checkpoint->state.step), dt);
+    std::printf("restart from %s at step %lld (dt = %.6e s), written on %d rank(s)%s\n", path.c_str(),
+                static_cast<long long>(checkpoint->state.step), dt, checkpoint->ranks,
+                checkpoint->has_list() ? "" : ": lists rebuilt from the pair records");
   } else {
     // The sample is made (or read) on rank 0 only and dealt out below.
     if (rank == 0) initial = make_initial_state(config);
@@ -120,7 +136,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
                       "polydem initial configuration");
   const std::size_t sample_size = initial.particles.size();
   if (ranks > 1) {
-    initial.particles = comm::scatter_particles(initial.particles, initial.box, decomposition);
+    if (!checkpoint) initial.particles = comm::scatter_particles(initial.particles, initial.box, decomposition);
     std::printf("domain: %s over %d ranks\n", decomposition.describe().c_str(), ranks);
   }
 
@@ -141,6 +157,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   ContactSettings contact;
   contact.method = config.neighbor.method;
   contact.levels = config.neighbor.levels;
+  contact.halo_levels = config.neighbor.levels;
   contact.level_diameters = config.neighbor.level_diameters;
   contact.skin = config.neighbor.skin * d_min;
   contact.max_overlap_ratio = config.max_overlap;
@@ -175,9 +192,8 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
     snapshots = std::make_shared<SnapshotWriter>(out_dir.string(), MPI_COMM_WORLD,
                                                  checkpoint ? SnapshotWriter::Series::continued
                                                             : SnapshotWriter::Series::fresh);
-  std::shared_ptr<CheckpointWriter> checkpoints;
-  if (ranks == 1)
-    checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints, MPI_COMM_WORLD);
+  auto checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints,
+                                                        MPI_COMM_WORLD);
   install_stop_signal_handlers();
   const std::size_t first_stage =
       checkpoint ? static_cast<std::size_t>(checkpoint->extras.numbers.at("stage")) : 0;
@@ -282,14 +298,9 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       const bool out_of_time = triaxial && triaxial->out_of_time();
       if (stop_requested_on_any_rank(MPI_COMM_WORLD) || out_of_time) {
         const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + stop_signal_name();
-        if (checkpoints) {
-          const std::string path = checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
-          std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(),
-                      path.c_str(), static_cast<long long>(simulation.state().step), out_dir.string().c_str());
-        } else {
-          std::printf("%s at step %lld: no checkpoint (one-rank runs only); the snapshots hold the state\n",
-                      why.c_str(), static_cast<long long>(simulation.state().step));
-        }
+        const std::string path = checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
+        std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(),
+                    path.c_str(), static_cast<long long>(simulation.state().step), out_dir.string().c_str());
         summary.stopped_early = true;
         return summary;
       }

@@ -51,13 +51,21 @@ HostParticles unpack(const std::vector<double>& buffer) {
 }  // namespace
 
 HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox& box, const Decomposition& dec) {
-  const int ranks = dec.ranks();
+  std::vector<int> destination;
+  if (dec.rank() == 0)
+    for (std::size_t i = 0; i < on_root.size(); ++i) destination.push_back(dec.owner_of(box, on_root.position[i]));
+  return scatter_particles_to(on_root, destination, dec.comm());
+}
+
+HostParticles scatter_particles_to(const HostParticles& on_root, const std::vector<int>& destination, MPI_Comm comm) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
   std::vector<int> counts(static_cast<std::size_t>(ranks), 0), displs(static_cast<std::size_t>(ranks), 0);
   std::vector<double> send;
-  if (dec.rank() == 0) {
+  if (rank == 0) {
     std::vector<std::vector<std::size_t>> by_rank(static_cast<std::size_t>(ranks));
-    for (std::size_t i = 0; i < on_root.size(); ++i)
-      by_rank[static_cast<std::size_t>(dec.owner_of(box, on_root.position[i]))].push_back(i);
+    for (std::size_t i = 0; i < on_root.size(); ++i) by_rank[static_cast<std::size_t>(destination[i])].push_back(i);
     send.resize(on_root.size() * kValues);
     std::size_t k = 0;
     for (int r = 0; r < ranks; ++r) {
@@ -67,14 +75,13 @@ HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox&
     }
   }
   int mine = 0;
-  MPI_Scatter(counts.data(), 1, MPI_INT, &mine, 1, MPI_INT, 0, dec.comm());
+  MPI_Scatter(counts.data(), 1, MPI_INT, &mine, 1, MPI_INT, 0, comm);
   std::vector<double> receive(static_cast<std::size_t>(mine));
-  MPI_Scatterv(send.data(), counts.data(), displs.data(), MPI_DOUBLE, receive.data(), mine, MPI_DOUBLE, 0,
-               dec.comm());
+  MPI_Scatterv(send.data(), counts.data(), displs.data(), MPI_DOUBLE, receive.data(), mine, MPI_DOUBLE, 0, comm);
   return unpack(receive);
 }
 
-HostParticles gather_particles(const Particles& owned, MPI_Comm comm) {
+HostParticles gather_particles(const Particles& owned, MPI_Comm comm, bool by_id) {
   const HostParticles mine = owned.copy_to_host();
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
@@ -92,6 +99,7 @@ HostParticles gather_particles(const Particles& owned, MPI_Comm comm) {
   MPI_Gatherv(send.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm);
   if (rank != 0) return HostParticles{};
   HostParticles unordered = unpack(all);
+  if (!by_id) return unordered;
   // By global id: the file does not depend on the rank count.
   std::vector<std::size_t> order(unordered.size());
   std::iota(order.begin(), order.end(), 0);

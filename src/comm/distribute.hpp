@@ -10,8 +10,11 @@ namespace polydem::comm {
 
 //! Every rank gets the particles of `on_root` (read on rank 0 only) that lie in its subdomain.
 HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox& box, const Decomposition& dec);
+//! Every rank r gets the particles of `on_root` with destination[i] == r, in their order there.
+HostParticles scatter_particles_to(const HostParticles& on_root, const std::vector<int>& destination, MPI_Comm comm);
 
-//! The owned particles of every rank on rank 0 (ordered by global id); other ranks get none.
-HostParticles gather_particles(const Particles& owned, MPI_Comm comm);
+//! The owned particles of every rank on rank 0, ordered by global id (by_id) or rank by rank in
+//! each rank's order; other ranks get none.
+HostParticles gather_particles(const Particles& owned, MPI_Comm comm, bool by_id = true);
 
 }  // namespace polydem::comm
