@@ -280,3 +280,31 @@ TEST(Snapshot, SeriesForExternalReaders) {
   EXPECT_EQ(writer->series().size(), 3u);
   if (!keep) fs::remove_all(dir);
 }
+
+TEST(Snapshot, StrainIntervalWritesAtEveryMultipleOfTheAxialStrain) {
+  // The box shortens along z at a constant true strain rate, so the axial strain after step n is
+  // exactly rate · n · dt: with a strain interval of 1e-4 the snapshots must fall on the first
+  // step at or past each multiple, computed here from that closed form.
+  Packing packing = make_packing(200);
+  packing.state.step = 0;
+  packing.state.time = 0.0;
+  const double dt = packing.state.timestep, rate = 50.0, interval = 1e-4;
+  packing.state.box.strain_rate = Vec3{{0.0, 0.0, -rate}};
+  const double z0 = packing.state.box.length[2];
+  const fs::path dir = fresh_directory("snapshot_strain");
+  auto writer = std::make_shared<app::SnapshotWriter>(dir.string(), MPI_COMM_WORLD);
+  app::Simulation sim(std::move(packing.state), IntegratorSettings{});
+  sim.add_module(packing.contacts);
+  const auto axial = [z0](const app::SimulationState& s) { return -std::log(s.box.length[2] / z0); };
+  sim.add_module(std::make_shared<app::SnapshotOutput>(writer, 0, packing.contacts, axial, interval));
+  sim.setup();
+  const int steps = static_cast<int>(std::ceil(3.5 * interval / (rate * dt)));
+  sim.run(steps);
+  std::vector<std::int64_t> expected{0};
+  for (int k = 1; k <= 3; ++k) expected.push_back(static_cast<std::int64_t>(std::ceil(k * interval / (rate * dt) - 1e-6)));
+  std::vector<std::int64_t> written;
+  for (const auto& info : writer->series()) written.push_back(info.step);
+  // The closed-form step may differ by one from the deformed box's rounding at a boundary.
+  ASSERT_EQ(written.size(), expected.size());
+  for (std::size_t k = 0; k < written.size(); ++k) EXPECT_NEAR(written[k], expected[k], 1) << "snapshot " << k;
+}

@@ -79,6 +79,7 @@ struct OutputConfig {
   std::int64_t dump_interval = 0;    //!< 0: no per-particle dump
   bool kinetic_stress = false;       //!< add Σ m v ⊗ v / V to the contact stress
   std::int64_t snapshot_interval = 0;    //!< HDF5 snapshot every N steps (0: none)
+  double snapshot_strain = 0.0;          //!< and every this much axial strain in triaxial stages (0: none)
   std::int64_t checkpoint_interval = 0;  //!< checkpoint every N steps (0: only on SIGTERM/SIGINT)
   int keep_checkpoints = 3;
   std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",

@@ -188,7 +188,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   const std::string thermo_csv = (out_dir / "thermo.csv").string();
   if (!checkpoint && rank == 0) std::filesystem::remove(thermo_csv);
   std::shared_ptr<SnapshotWriter> snapshots;
-  if (config.output.snapshot_interval > 0)
+  if (config.output.snapshot_interval > 0 || config.output.snapshot_strain > 0.0)
     snapshots = std::make_shared<SnapshotWriter>(out_dir.string(), MPI_COMM_WORLD,
                                                  checkpoint ? SnapshotWriter::Series::continued
                                                             : SnapshotWriter::Series::fresh);
@@ -271,8 +271,15 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval,
                                                            rank == 0 ? thermo_csv : std::string(), stage_first_step,
                                                            stage.steps, rank == 0, std::move(columns)));
-      if (snapshots)
-        simulation.add_module(std::make_shared<SnapshotOutput>(snapshots, config.output.snapshot_interval, contacts));
+      if (snapshots) {
+        // By steps in every stage; by axial strain in triaxial stages.
+        SnapshotOutput::StrainMeasure strain;
+        if (triaxial && config.output.snapshot_strain > 0.0)
+          strain = [triaxial](const SimulationState& st) { return triaxial->axial_strain(st); };
+        if (config.output.snapshot_interval > 0 || strain)
+          simulation.add_module(std::make_shared<SnapshotOutput>(snapshots, config.output.snapshot_interval, contacts,
+                                                                 strain, config.output.snapshot_strain));
+      }
       std::shared_ptr<StepModule> stage_module = triaxial ? std::static_pointer_cast<StepModule>(triaxial)
                                                           : std::static_pointer_cast<StepModule>(servo);
       const auto extras = [s, stage_first_step, stage_module](const SimulationState&) {

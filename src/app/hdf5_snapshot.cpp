@@ -216,9 +216,21 @@ void SnapshotWriter::write_xdmf() const {
 }
 
 SnapshotOutput::SnapshotOutput(std::shared_ptr<SnapshotWriter> writer, std::int64_t interval_steps,
-                               std::shared_ptr<const ContactModule> contacts)
-    : writer_(std::move(writer)), interval_(interval_steps), contacts_(std::move(contacts)) {
-  if (interval_ <= 0) throw std::invalid_argument("SnapshotOutput: the interval must be at least one step");
+                               std::shared_ptr<const ContactModule> contacts, StrainMeasure strain,
+                               double strain_interval)
+    : writer_(std::move(writer)), interval_(interval_steps), contacts_(std::move(contacts)),
+      strain_(std::move(strain)), strain_interval_(strain_interval) {
+  const bool by_strain = strain_ && strain_interval_ > 0.0;
+  if (interval_ < 0 || (interval_ == 0 && !by_strain))
+    throw std::invalid_argument("SnapshotOutput: give an interval of at least one step or a strain interval");
+}
+
+bool SnapshotOutput::strain_due(const SimulationState& state) {
+  if (!strain_ || strain_interval_ <= 0.0) return false;
+  const long long mark = static_cast<long long>(std::floor(strain_(state) / strain_interval_ + 1e-9));
+  if (mark <= strain_mark_) return false;
+  strain_mark_ = mark;
+  return true;
 }
 
 void SnapshotOutput::write_once(const SimulationState& state) {
@@ -226,12 +238,19 @@ void SnapshotOutput::write_once(const SimulationState& state) {
 }
 
 void SnapshotOutput::setup(SimulationState& state) {
+  if (strain_ && strain_interval_ > 0.0) {
+    strain_mark_ = static_cast<long long>(std::floor(strain_(state) / strain_interval_ + 1e-9));
+    write_once(state);  // the start of the strain series
+    return;
+  }
   // Later stages start on the step an earlier stage ended on: write it once.
-  if (state.step % interval_ == 0) write_once(state);
+  if (interval_ > 0 && state.step % interval_ == 0) write_once(state);
 }
 
 void SnapshotOutput::end_of_step(SimulationState& state) {
-  if (state.step % interval_ == 0) write_once(state);
+  const bool by_step = interval_ > 0 && state.step % interval_ == 0;
+  const bool by_strain = strain_due(state);  // always evaluated: it keeps the strain mark current
+  if (by_step || by_strain) write_once(state);
 }
 
 }  // namespace polydem::app

@@ -35,6 +35,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -93,11 +94,16 @@ class SnapshotWriter {
 };
 
 //! Writes a snapshot every `interval_steps` steps (and at the start of a run that begins on such
-//! a step, unless that step was already written), with the contacts of `contacts`.
+//! a step, unless that step was already written), with the contacts of `contacts`; and/or, when
+//! a strain measure is given (the axial strain of a triaxial stage), every time it passes a
+//! multiple of `strain_interval` (the first one at the strain where the run starts).
 class SnapshotOutput : public StepModule {
  public:
+  using StrainMeasure = std::function<double(const SimulationState&)>;
+  //! interval_steps 0: by strain only (then `strain` and strain_interval > 0 are required).
   SnapshotOutput(std::shared_ptr<SnapshotWriter> writer, std::int64_t interval_steps,
-                 std::shared_ptr<const ContactModule> contacts);
+                 std::shared_ptr<const ContactModule> contacts, StrainMeasure strain = {},
+                 double strain_interval = 0.0);
   std::string name() const override { return "snapshot"; }
   void setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
@@ -105,9 +111,14 @@ class SnapshotOutput : public StepModule {
  private:
   void write_once(const SimulationState& state);
 
+  bool strain_due(const SimulationState& state);
+
   std::shared_ptr<SnapshotWriter> writer_;
   std::int64_t interval_;
   std::shared_ptr<const ContactModule> contacts_;
+  StrainMeasure strain_;
+  double strain_interval_ = 0.0;
+  long long strain_mark_ = 0;  //!< strain multiples passed at the last strain-triggered write
 };
 
 }  // namespace polydem::app
