@@ -146,6 +146,7 @@ void read_output(TableReader t, OutputConfig& o) {
   o.snapshot_strain = t.real("snapshot_strain", RealRange::closed(0.0, 1.0), o.snapshot_strain);
   o.checkpoint_interval = t.integer("checkpoint", IntRange{0, INT64_MAX / 2}, o.checkpoint_interval);
   o.keep_checkpoints = static_cast<int>(t.integer("keep_checkpoints", IntRange{1, 1000}, o.keep_checkpoints));
+  o.stage_checkpoints = t.boolean("stage_checkpoints", o.stage_checkpoints);
   if (t.has("dump_fields")) o.dump_fields = t.choice_list("dump_fields", dump_field_names());
   else t.declare("dump_fields");
   t.finish();

@@ -82,6 +82,7 @@ struct OutputConfig {
   double snapshot_strain = 0.0;          //!< and every this much axial strain in triaxial stages (0: none)
   std::int64_t checkpoint_interval = 0;  //!< checkpoint every N steps (0: only on SIGTERM/SIGINT)
   int keep_checkpoints = 3;
+  bool stage_checkpoints = false;        //!< also a checkpoint at the end of every stage
   std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",
                                        "contacts"};
 };

@@ -195,15 +195,19 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   auto checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints,
                                                         MPI_COMM_WORLD);
   install_stop_signal_handlers();
+  // A checkpoint written at the end of a stage starts the next one afresh (a series of runs
+  // branching from one prepared sample: same checkpoint, other settings for the later stages).
+  const bool after_stage = checkpoint && checkpoint->extras.numbers.count("stage_complete") &&
+                           checkpoint->extras.numbers.at("stage_complete") != 0.0;
   const std::size_t first_stage =
-      checkpoint ? static_cast<std::size_t>(checkpoint->extras.numbers.at("stage")) : 0;
+      checkpoint ? static_cast<std::size_t>(checkpoint->extras.numbers.at("stage")) + (after_stage ? 1 : 0) : 0;
   RunSummary summary;
   summary.output_directory = out_dir.string();
   summary.timestep = dt;
   try {
     for (std::size_t s = first_stage; s < config.stages.size(); ++s) {
       const StageConfig& stage = config.stages[s];
-      const bool resuming = checkpoint && s == first_stage;
+      const bool resuming = checkpoint && s == first_stage && !after_stage;
       const std::int64_t stage_first_step =
           resuming ? static_cast<std::int64_t>(checkpoint->extras.numbers.at("stage_first_step"))
                    : simulation.state().step;
@@ -336,6 +340,16 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
                       "force %.2e); going on\n",
                       static_cast<long long>(stage.steps), d.p, d.unbalanced_force);
         simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
+      }
+      if (config.output.stage_checkpoints) {
+        CheckpointExtras e;
+        e.numbers["stage"] = static_cast<double>(s);
+        e.numbers["stage_first_step"] = static_cast<double>(simulation.state().step);
+        e.numbers["stage_complete"] = 1.0;
+        const std::string path = checkpoints->write(simulation.state(), *contacts, e);
+        std::printf("  end of stage %zu: checkpoint %s (--restart it to run stage %zu on, with other settings "
+                    "if wanted)\n",
+                    s + 1, path.c_str(), s + 2);
       }
     }
   } catch (const SafetyStop&) {

@@ -16,6 +16,7 @@ void Simulation::setup() {
   for (auto& m : modules_) m->setup(state_);
   for (auto& m : modules_) m->pre_force(state_);
   compute_forces(ForcePass::setup);
+  for (auto& m : modules_) m->after_setup(state_);
 }
 
 void Simulation::resume() {

@@ -36,6 +36,10 @@ class StepModule {
   virtual ~StepModule() = default;
   virtual std::string name() const = 0;
   virtual void setup(SimulationState&) {}            //!< before the first step of a run (forces valid after)
+  //! After the set-up force pass: what needs the current forces to start (a servo's first
+  //! command), so that it sees the same forces whether the run goes on from an earlier stage or
+  //! from a checkpoint (which holds particle forces but no per-contact ones).
+  virtual void after_setup(SimulationState&) {}
   virtual void pre_force(SimulationState&) {}        //!< after the drift: exchange, neighbor rebuild
   virtual void compute_forces(SimulationState&, ForcePass) {}  //!< accumulate force and torque
   virtual void end_of_step(SimulationState&) {}      //!< after the final kick: servos, diagnostics, output

@@ -10,10 +10,9 @@ namespace polydem::app {
 IsotropicServo::IsotropicServo(const IsotropicServoSettings& settings, std::shared_ptr<const ContactModule> contacts)
     : settings_(settings), contacts_(std::move(contacts)) {}
 
-void IsotropicServo::setup(SimulationState& state) {
-  converged_ = false;
-  control(state);
-}
+void IsotropicServo::setup(SimulationState&) { converged_ = false; }
+
+void IsotropicServo::after_setup(SimulationState& state) { control(state); }
 
 void IsotropicServo::control(SimulationState& state) {
   const physics::ContactSums sums = contacts_->contact_sums(state);

@@ -32,6 +32,7 @@ class IsotropicServo : public StepModule {
   IsotropicServo(const IsotropicServoSettings& settings, std::shared_ptr<const ContactModule> contacts);
   std::string name() const override { return "isotropic_servo"; }
   void setup(SimulationState& state) override;
+  void after_setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   bool stop_requested(const SimulationState&) const override { return converged_; }
   void save_state(std::map<std::string, double>& out) const override {

@@ -15,8 +15,12 @@ void TriaxialLoading::setup(SimulationState& state) {
   start_ = std::chrono::steady_clock::now();
   quality_ = ServoQuality{};
   integral_rate_[0] = integral_rate_[1] = 0.0;
-  control(state);
+  // The axial rate from the start; the lateral servo's first command once forces exist.
+  state.box.strain_rate = Vec3{{0.5 * settings_.axial_strain_rate, 0.5 * settings_.axial_strain_rate,
+                                -settings_.axial_strain_rate}};
 }
+
+void TriaxialLoading::after_setup(SimulationState& state) { control(state); }
 
 void TriaxialLoading::control(SimulationState& state) {
   PeriodicBox& box = state.box;

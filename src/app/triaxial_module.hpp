@@ -44,6 +44,7 @@ class TriaxialLoading : public StepModule {
   TriaxialLoading(const TriaxialSettings& settings, std::shared_ptr<const ContactModule> contacts);
   std::string name() const override { return "triaxial"; }
   void setup(SimulationState& state) override;
+  void after_setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   bool stop_requested(const SimulationState& state) const override;
   void resume(SimulationState& state) override;
