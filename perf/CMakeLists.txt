@@ -6,3 +6,7 @@ set_target_properties(neighbor_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE
 add_executable(force_bench force_bench.cpp)
 target_link_libraries(force_bench PRIVATE polydem_lib)
 set_target_properties(force_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/perf)
+
+add_executable(ghost_bench ghost_bench.cpp)
+target_link_libraries(ghost_bench PRIVATE polydem_lib)
+set_target_properties(ghost_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/perf)
