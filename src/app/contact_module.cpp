@@ -104,7 +104,10 @@ void ContactModule::restore_records(const PairRecords& records) {
 }
 
 void ContactModule::setup(SimulationState& state) {
-  if (!built_) rebuild(state);
+  // Also a rebuild asked for (records of a restart): later modules' set-up sees the contacts.
+  bool rebuild_now = !built_ || rebuild_requested_;
+  if (exchange_) rebuild_now = any_rank(exchange_->comm(), rebuild_now);
+  if (rebuild_now) rebuild(state);
 }
 
 void ContactModule::pre_force(SimulationState& state) {

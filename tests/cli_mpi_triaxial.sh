@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The triaxial servo on several ranks: one sample prepared on 1 rank (stages 1-2, with a checkpoint
+# at the end of stage 2), then the constant-p shear (stage 3) from it on 1 and on 2 ranks. Every
+# servo input is a sum over all ranks, so the two shears agree to round-off amplified by the
+# dynamics: measured ~1e-10 relative after 8800 steps; the bound 1e-7 (relative to each column's
+# largest magnitude) still fails for any missing contact or unsummed rank (1e-3 or more).
+set -euo pipefail
+exe=$1; src=$2; mpiexec=$3
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
+cd "$work"
+common=(--set sample.particles=400 --set sample.size_ratio=2.0 --set stage.1.max_inertial_number=0.2
+        --set stage.2.max_steps=3000 --set stage.3.axial_strain=0.001 --set output.checkpoint=0
+        --set output.snapshot=0 --set output.thermo=500 --threads 1)
+"$mpiexec" -np 1 --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" --set output.directory='"prep"' \
+  --set output.stage_checkpoints=true > prep.log
+ckpt=$(grep -o "end of stage 2: checkpoint [^ ]*" prep.log | awk '{print $NF}')
+[ -f "$ckpt" ] || { echo "no prepared sample"; cat prep.log; exit 1; }
+for np in 1 2; do
+  "$mpiexec" -np $np --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
+    --set output.directory="\"np$np\"" --restart "$ckpt" > np$np.log
+done
+grep -q "triaxial (constant_p)" np2.log || { cat np2.log; exit 1; }
+/usr/bin/python3 - np1/thermo.csv np2/thermo.csv <<'PY'
+import csv, sys
+a = list(csv.DictReader(open(sys.argv[1]))); b = list(csv.DictReader(open(sys.argv[2])))
+assert len(a) == len(b) and len(a) >= 10, (len(a), len(b))
+assert float(a[-1]["eps_1"]) > 0.0009, a[-1]["eps_1"]
+worst = 0.0
+for k in ("p", "q", "eta", "eps_1", "eps_v", "solid_fraction", "contacts", "z_mech", "f_nr", "sigma_xx", "sigma_zz"):
+    scale = max(abs(float(r[k])) for r in a + b)
+    if scale == 0.0: continue
+    worst = max(worst, max(abs(float(x[k]) - float(y[k])) / scale for x, y in zip(a, b)))
+print(f"shear on 1 vs 2 ranks: largest difference {worst:.3g} of the column scale")
+assert worst < 1e-7, worst
+PY
+echo "cli_mpi_triaxial: OK"
