@@ -50,6 +50,7 @@ add_library(polydem_lib
   src/core/pair_records.cpp
   src/comm/decomposition.cpp
   src/comm/ghost_exchange.cpp
+  src/comm/distribute.cpp
   src/core/integrator.cpp
   src/physics/contact_forces.cpp
   src/physics/restitution.cpp
