@@ -4,18 +4,39 @@ include(GoogleTest)
 # One executable per area; tests/test_main.cpp initialises MPI and Kokkos once per process.
 # One thread per test: ctest runs two tests at once on the 2-core CI machine, and oversubscribed
 # OpenMP barriers are slow. The determinism test below runs again with 2 threads.
-set(POLYDEM_TEST_ENV "OMP_PROC_BIND=false;OMP_NUM_THREADS=1")
+# POLYDEM_TEST_THREADS (first, so that it survives a list cut short) lets
+# TestHarness.CtestCasesRunOnTheThreadCountTheySet check that the thread count arrived.
+set(POLYDEM_TEST_ENV "POLYDEM_TEST_THREADS=1;OMP_PROC_BIND=false;OMP_NUM_THREADS=1")
+
+# OFF: the test executables are left out of the default build target and compiled only when
+# asked for (cmake --build ... --target test_integrator). `make cuda` uses this: see Makefile.
+option(POLYDEM_TESTS_IN_ALL "Compile every test executable as part of the default build target" ON)
+if(POLYDEM_TESTS_IN_ALL)
+  set(_polydem_test_exclude "")
+else()
+  set(_polydem_test_exclude EXCLUDE_FROM_ALL)
+endif()
+
+# The shared main, compiled once for all test executables rather than once in each: it includes
+# Kokkos_Core.hpp, about 4 s a copy with g++ and 12 to 26 s with nvcc_wrapper (measured).
+add_library(polydem_test_main OBJECT ${_polydem_test_exclude} test_main.cpp)
+target_link_libraries(polydem_test_main PRIVATE polydem_lib GTest::gtest)
 
 function(polydem_test_exe name)
-  add_executable(${name} ${name}.cpp test_main.cpp)
-  target_link_libraries(${name} PRIVATE polydem_lib GTest::gtest GTest::gmock)
+  add_executable(${name} ${_polydem_test_exclude} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE polydem_test_main polydem_lib GTest::gtest GTest::gmock)
   target_compile_definitions(${name} PRIVATE POLYDEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endfunction()
 
 function(polydem_test name)
   polydem_test_exe(${name})
   # PRE_TEST: discover when ctest runs, so a CUDA build links without a GPU present.
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
+  # No PROPERTIES ENVIRONMENT here: gtest_discover_tests flattens a list-valued property
+  # (CMake issues 17812, 23120), so "A;B" reached the tests as ENVIRONMENT A alone; without
+  # OMP_NUM_THREADS=1 every test ran 2 OpenMP threads, 4 spinning threads on 2 cores under
+  # ctest -j2, and the long tests ran 10-20x slower. polydem_test_env.cmake sets it after discovery.
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60)
+  set_property(GLOBAL APPEND PROPERTY POLYDEM_GTEST_TARGETS ${name})
 endfunction()
 
 # A test binary run as one CTest test under mpirun with NP ranks.
@@ -81,3 +102,14 @@ set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
 add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_input.sh
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
+
+# The environment of the discovered gtest cases. A TEST_INCLUDE_FILES entry runs after the
+# discovery scripts that gtest_discover_tests appended before it, where each target's list of
+# discovered names is in <target>_TESTS; set_tests_properties there takes the list value intact.
+get_property(_gtest_targets GLOBAL PROPERTY POLYDEM_GTEST_TARGETS)
+set(_env_script "")
+foreach(t ${_gtest_targets})
+  string(APPEND _env_script "if(${t}_TESTS)\n  set_tests_properties(\${${t}_TESTS} PROPERTIES ENVIRONMENT \"${POLYDEM_TEST_ENV}\")\nendif()\n")
+endforeach()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/polydem_test_env.cmake "${_env_script}")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/polydem_test_env.cmake)

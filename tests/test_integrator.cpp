@@ -2,6 +2,8 @@
 // constant torque, frozen particles.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include "app/simulation.hpp"
 
 using namespace polydem;
@@ -108,4 +110,15 @@ TEST(Integrator, FrozenParticleKeepsPrescribedVelocity) {
     EXPECT_DOUBLE_EQ(end.angular_velocity[0][d], 0.0);
   }
   EXPECT_NE(end.velocity[1][2], h.velocity[1][2]);  // the free one did accelerate
+}
+
+// ctest runs two cases at once on the 2-core CI machine, so every case must run on the one
+// OpenMP thread tests/CMakeLists.txt asks for: with two each, spinning barriers of four threads
+// on two cores once made the long physics cases 10-20x slower. POLYDEM_TEST_THREADS comes first in
+// the same ENVIRONMENT list as OMP_NUM_THREADS, so a list cut short still carries it.
+TEST(TestHarness, CtestCasesRunOnTheThreadCountTheySet) {
+  const char* expected = std::getenv("POLYDEM_TEST_THREADS");
+  if (expected == nullptr) GTEST_SKIP() << "not run by ctest";
+  EXPECT_EQ(Kokkos::DefaultHostExecutionSpace().concurrency(), std::atoi(expected))
+      << "OMP_NUM_THREADS did not reach this test (ENVIRONMENT property lost?)";
 }
