@@ -21,8 +21,13 @@ build: packages
 # Debian's python3 (with python3-matplotlib/-h5py), not whatever python3 comes first on PATH.
 PYTHON     ?= /usr/bin/python3
 
+# The demo's 1000 spheres run fastest on one thread: a step is ~10 short kernels, and OpenMP's
+# fork-join costs more than their work (2026-12-13, this 2-core VM, 22,000 demo steps: 2.4 s on
+# 1 thread, 43 s on 2 while another job ran; OpenMP threads spin-wait for a core). Larger decks:
+# `make run RUN_THREADS=2`, or `--threads N` / mpirun ranks by hand.
+RUN_THREADS ?= 1
 run: build
-	$(BUILD)/polydem $(DEMO)
+	$(BUILD)/polydem $(DEMO) --threads $(RUN_THREADS)
 	$(PYTHON) scripts/plot.py out/demo
 
 test: build

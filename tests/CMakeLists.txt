@@ -62,6 +62,15 @@ polydem_test(test_triaxial)
 polydem_test(test_neighbor)
 polydem_test(test_lammps_peer)
 polydem_mpi_test(test_mpi_sample 2)
+# Domain decomposition: the same binary at 1, 2 and 4 ranks.
+polydem_test_exe(test_mpi_domain)
+foreach(np 1 2 4)
+  add_test(NAME test_mpi_domain_np${np}
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe --allow-run-as-root
+                   ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_mpi_domain> ${MPIEXEC_POSTFLAGS})
+  set_tests_properties(test_mpi_domain_np${np} PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1"
+                       PROCESSORS ${np} TIMEOUT 600)
+endforeach()
 
 # Snapshots and checkpoints: the tests read the files back with the HDF5 C API themselves.
 polydem_test(test_snapshot)
@@ -95,6 +104,18 @@ add_test(NAME determinism_two_threads
 set_tests_properties(determinism_two_threads PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2"
                      PROCESSORS 2)
 
+add_test(NAME cli_mpi_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_mpi_ranks.sh
+         $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(cli_mpi_ranks PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" PROCESSORS 2
+                     TIMEOUT 300)
+add_test(NAME cli_mpi_restart COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_mpi_restart.sh
+         $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(cli_mpi_restart PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" PROCESSORS 2
+                     TIMEOUT 600)
+add_test(NAME cli_mpi_triaxial COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_mpi_triaxial.sh
+         $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(cli_mpi_triaxial PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" PROCESSORS 2
+                     TIMEOUT 600)
 add_test(NAME cli_restart COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_restart.sh
                                   $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
@@ -113,3 +134,17 @@ foreach(t ${_gtest_targets})
 endforeach()
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/polydem_test_env.cmake "${_env_script}")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/polydem_test_env.cmake)
+
+# Headless ParaView render of the snapshot fixture series (XDMF reader, sphere glyphs scaled by the
+# radius, PNG checked for content). Skipped (77) without pvpython/pvbatch: ParaView is not installed
+# by scripts/install_packages.sh; see tests/check_pvpython.sh for the Debian packages.
+add_test(NAME snapshot_paraview_render
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_pvpython.sh ${POLYDEM_SNAPSHOT_FIXTURE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/paraview_render)
+set_tests_properties(snapshot_paraview_render PROPERTIES FIXTURES_REQUIRED snapshot_series
+                     SKIP_RETURN_CODE 77 TIMEOUT 180)
+# scripts/plot.py --series (Figures 9-11, 14, 15) on synthetic runs with a real run's thermo.csv columns.
+add_test(NAME plot_series_script
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_series_plot.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/plot_series ${POLYDEM_SYSTEM_PYTHON} $<TARGET_FILE:polydem>)
+set_tests_properties(plot_series_script PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" SKIP_RETURN_CODE 77)
