@@ -34,9 +34,18 @@ if [ -z "${DISPLAY:-}" ] && command -v xvfb-run >/dev/null 2>&1; then
 fi
 echo "check_pvpython.sh: ${wrap[*]:+${wrap[*]} }$pv --force-offscreen-rendering render_snapshot_pv.py $series $png"
 # The working directory is WORK_DIR: ParaView may leave files of its own in the current one.
-(cd "$work" && "${wrap[@]}" "$pv" --force-offscreen-rendering "$here/render_snapshot_pv.py" "$series" "$png") \
-  >"$work/pv.log" 2>&1
-rc=$?
+render() {
+  (cd "$work" && "${wrap[@]}" "$pv" --force-offscreen-rendering "$here/render_snapshot_pv.py" "$series" "$png") \
+    >"$work/pv.log" 2>&1
+}
+render; rc=$?
+# Under load xvfb-run can hand ParaView a display before the Xvfb server accepts connections
+# (seen once in ~10 runs): one more try for that start-up failure only, never for a render error.
+if [ $rc -ne 0 ] && [ ${#wrap[@]} -gt 0 ] && grep -q 'bad X server connection' "$work/pv.log"; then
+  echo "check_pvpython.sh: the Xvfb server was not ready; trying once more"
+  sleep 2
+  render; rc=$?
+fi
 # ParaView's log is long (stack traces on a crash): keep the lines that say what happened.
 grep -v -E '^\s*[0-9]+\s+0x' "$work/pv.log" | tail -n 40
 if [ $rc -ne 0 ] && [ ${#wrap[@]} -eq 0 ] && grep -q 'bad X server connection' "$work/pv.log"; then
