@@ -47,6 +47,7 @@
 #include "app/sample.hpp"
 #include "app/simulation.hpp"
 #include "comm/decomposition.hpp"
+#include "comm/distribute.hpp"
 #include "comm/ghost_exchange.hpp"
 #include "physics/hertz_mindlin.hpp"
 #include "physics/material.hpp"
@@ -252,24 +253,6 @@ app::GeneratedSample dense_packing(double ratio, long long count, double phi, do
   return g;
 }
 
-HostParticles owned_part(const HostParticles& all, const PeriodicBox& box, const comm::Decomposition& dec) {
-  HostParticles mine;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (dec.owner_of(box, all.position[i]) != dec.rank()) continue;
-    mine.id.push_back(all.id[i]);
-    mine.position.push_back(all.position[i]);
-    mine.velocity.push_back(all.velocity[i]);
-    mine.angular_velocity.push_back(all.angular_velocity[i]);
-    mine.force.push_back(all.force[i]);
-    mine.torque.push_back(all.torque[i]);
-    mine.radius.push_back(all.radius[i]);
-    mine.mass.push_back(all.mass[i]);
-    mine.inertia.push_back(all.inertia[i]);
-    mine.level.push_back(all.level[i]);
-    mine.flags.push_back(all.flags[i]);
-  }
-  return mine;
-}
 
 struct Run {
   comm::HaloMode mode = comm::HaloMode::multi;
@@ -288,7 +271,7 @@ std::unique_ptr<Run> make_run(const app::GeneratedSample& g, const comm::Decompo
   state.box = g.box;
   state.timestep = dt;
   state.comm = MPI_COMM_WORLD;
-  HostParticles mine = owned_part(g.particles, g.box, dec);
+  HostParticles mine = comm::owned_part(g.particles, g.box, dec);
   if (frozen)
     for (auto& f : mine.flags) f |= particle_flag::frozen;
   state.particles.copy_from_host(mine);

@@ -15,6 +15,7 @@
 #include "app/rank_reduce.hpp"
 #include "app/thermo.hpp"
 #include "comm/decomposition.hpp"
+#include "comm/distribute.hpp"
 #include "comm/ghost_exchange.hpp"
 #include "contact_test_rig.hpp"
 #include "packing_fixture.hpp"
@@ -36,25 +37,6 @@ int world_size() {
   return n;
 }
 
-//! This rank's share of a sample every rank generated identically.
-HostParticles owned_part(const HostParticles& all, const PeriodicBox& box, const comm::Decomposition& dec) {
-  HostParticles mine;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (dec.owner_of(box, all.position[i]) != dec.rank()) continue;
-    mine.id.push_back(all.id[i]);
-    mine.position.push_back(all.position[i]);
-    mine.velocity.push_back(all.velocity[i]);
-    mine.angular_velocity.push_back(all.angular_velocity[i]);
-    mine.force.push_back(all.force[i]);
-    mine.torque.push_back(all.torque[i]);
-    mine.radius.push_back(all.radius[i]);
-    mine.mass.push_back(all.mass[i]);
-    mine.inertia.push_back(all.inertia[i]);
-    mine.level.push_back(all.level[i]);
-    mine.flags.push_back(all.flags[i]);
-  }
-  return mine;
-}
 
 struct TestRun {
   std::unique_ptr<app::Simulation> simulation;
@@ -79,7 +61,7 @@ TestRun make_run(const HostParticles& all, const PeriodicBox& box, double dt, do
   run.contacts = std::make_shared<app::ContactModule>(settings, params);
   if (distributed) {
     comm::Decomposition dec(MPI_COMM_WORLD, {{0, 0, 0}}, box);
-    state.particles.copy_from_host(owned_part(all, box, dec));
+    state.particles.copy_from_host(comm::owned_part(all, box, dec));
     state.comm = MPI_COMM_WORLD;
     run.exchange = std::make_shared<comm::GhostExchange>(dec);
     run.contacts->set_exchange(run.exchange);
@@ -362,7 +344,7 @@ TEST(Domain, BadDecompositionRequestsFailOnEveryRankWithAClearMessage) {
   state.box = box;
   state.timestep = 1e-7;
   comm::Decomposition dec(MPI_COMM_WORLD, {{ranks, 1, 1}}, box);
-  state.particles.copy_from_host(owned_part(h, box, dec));
+  state.particles.copy_from_host(comm::owned_part(h, box, dec));
   state.comm = MPI_COMM_WORLD;
   app::ContactSettings settings;
   settings.skin = 0.1e-3;

@@ -50,6 +50,13 @@ HostParticles unpack(const std::vector<double>& buffer) {
 
 }  // namespace
 
+HostParticles owned_part(const HostParticles& all, const PeriodicBox& box, const Decomposition& dec) {
+  HostParticles mine;
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (dec.owner_of(box, all.position[i]) == dec.rank()) mine.append(all, i);
+  return mine;
+}
+
 HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox& box, const Decomposition& dec) {
   std::vector<int> destination;
   if (dec.rank() == 0)

@@ -10,6 +10,10 @@ namespace polydem::comm {
 
 //! Every rank gets the particles of `on_root` (read on rank 0 only) that lie in its subdomain.
 HostParticles scatter_particles(const HostParticles& on_root, const PeriodicBox& box, const Decomposition& dec);
+//! This rank's share of a sample that every rank holds whole (tests and benchmarks that make the
+//! same sample everywhere; a run deals out rank 0's sample with scatter_particles instead).
+HostParticles owned_part(const HostParticles& all, const PeriodicBox& box, const Decomposition& dec);
+
 //! Every rank r gets the particles of `on_root` with destination[i] == r, in their order there.
 HostParticles scatter_particles_to(const HostParticles& on_root, const std::vector<int>& destination, MPI_Comm comm);
 

@@ -93,17 +93,7 @@ void unpack_particles(Particles& p, int first, int count, const Buffer& buffer) 
 }  // namespace
 
 HaloTable make_halo_table(MPI_Comm comm, const Particles& particles, double skin, int levels, HaloMode mode) {
-  const ScalarView radius = particles.radius;
-  using Reducer = Kokkos::MinMax<double>;
-  Reducer::value_type range;
-  Kokkos::parallel_reduce(
-      "comm::radius_range", Kokkos::RangePolicy<ExecSpace>(0, particles.size()),
-      KOKKOS_LAMBDA(const int i, Reducer::value_type& r) {
-        r.min_val = math::fmin(r.min_val, radius(i));
-        r.max_val = math::fmax(r.max_val, radius(i));
-      },
-      Reducer(range));
-  double r_min = range.min_val, r_max = range.max_val;
+  auto [r_min, r_max] = radius_range(particles, particles.size());
   MPI_Allreduce(MPI_IN_PLACE, &r_min, 1, MPI_DOUBLE, MPI_MIN, comm);
   MPI_Allreduce(MPI_IN_PLACE, &r_max, 1, MPI_DOUBLE, MPI_MAX, comm);
   HaloTable table;

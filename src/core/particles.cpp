@@ -34,6 +34,34 @@ void HostParticles::add_sphere(GlobalId gid, const Vec3& x, double r, double den
   flags.push_back(0);
 }
 
+void HostParticles::append(const HostParticles& from, std::size_t i) {
+  id.push_back(from.id[i]);
+  position.push_back(from.position[i]);
+  velocity.push_back(from.velocity[i]);
+  angular_velocity.push_back(from.angular_velocity[i]);
+  force.push_back(from.force[i]);
+  torque.push_back(from.torque[i]);
+  radius.push_back(from.radius[i]);
+  mass.push_back(from.mass[i]);
+  inertia.push_back(from.inertia[i]);
+  level.push_back(from.level[i]);
+  flags.push_back(from.flags[i]);
+}
+
+std::pair<double, double> radius_range(const Particles& particles, int count) {
+  const ScalarView radius = particles.radius;
+  using Reducer = Kokkos::MinMax<double>;
+  Reducer::value_type range;
+  Kokkos::parallel_reduce(
+      "polydem::radius_range", Kokkos::RangePolicy<ExecSpace>(0, count),
+      KOKKOS_LAMBDA(const int i, Reducer::value_type& r) {
+        r.min_val = math::fmin(r.min_val, radius(i));
+        r.max_val = math::fmax(r.max_val, radius(i));
+      },
+      Reducer(range));
+  return {range.min_val, range.max_val};
+}
+
 void Particles::resize(int count) {
   reallocate(count);
   count_ = count;

@@ -2,6 +2,7 @@
 //! Particle storage: one owner of every per-particle device array (structure of arrays), plus a
 //! plain host-side staging struct used only for input/output, never inside the step loop.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/types.hpp"
@@ -28,6 +29,8 @@ struct HostParticles {
   void resize(std::size_t n);
   //! Append a sphere of given radius and density at rest; mass and moment of inertia follow.
   void add_sphere(GlobalId gid, const Vec3& x, double radius, double density);
+  //! Append entry i of `from` (every field).
+  void append(const HostParticles& from, std::size_t i);
 };
 
 class Particles {
@@ -75,6 +78,10 @@ class Particles {
 KOKKOS_INLINE_FUNCTION bool carries_pair(double radius_i, GlobalId id_i, double radius_j, GlobalId id_j) {
   return radius_i < radius_j || (radius_i == radius_j && id_i < id_j);
 }
+
+//! Smallest and largest radius of entries [0, count) (one device reduction; (+max, −max) when
+//! count is 0).
+std::pair<double, double> radius_range(const Particles& particles, int count);
 
 //! Mass and moment of inertia of a solid sphere.
 inline double sphere_mass(double radius, double density) {

@@ -27,19 +27,9 @@ struct FillVisitor {
   KOKKOS_INLINE_FUNCTION void pair(int j) { neighbors(next++) = j; }
 };
 
-//! Smallest and largest radius.
+//! Smallest and largest radius over owned particles and ghosts.
 std::pair<double, double> radius_range(const Particles& particles) {
-  const ScalarView radius = particles.radius;
-  using Reducer = Kokkos::MinMax<double>;
-  Reducer::value_type range;
-  Kokkos::parallel_reduce(
-      "neighbor::radius_range", Kokkos::RangePolicy<ExecSpace>(0, particles.with_ghosts()),
-      KOKKOS_LAMBDA(const int i, Reducer::value_type& r) {
-        r.min_val = math::fmin(r.min_val, radius(i));
-        r.max_val = math::fmax(r.max_val, radius(i));
-      },
-      Reducer(range));
-  return {range.min_val, range.max_val};
+  return polydem::radius_range(particles, particles.with_ghosts());
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
