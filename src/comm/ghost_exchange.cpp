@@ -132,13 +132,17 @@ void GhostExchange::sendrecv_known(int to, int from, const Buffer& send, int sen
     return;
   }
   // Host-staged: only the used part of each buffer crosses the bus.
-  const auto send_used = Kokkos::subview(send, std::make_pair(0, send_values));
-  const auto receive_used = Kokkos::subview(receive, std::make_pair(0, receive_values));
-  auto host_send = Kokkos::create_mirror_view_and_copy(HostSpace(), send_used);
-  auto host_receive = Kokkos::create_mirror_view(receive_used);
+  if (static_cast<int>(host_send_.extent(0)) < send_values)
+    host_send_ = Kokkos::View<double*, HostSpace>(Kokkos::ViewAllocateWithoutInitializing("comm::host_send"), send_values);
+  if (static_cast<int>(host_receive_.extent(0)) < receive_values)
+    host_receive_ =
+        Kokkos::View<double*, HostSpace>(Kokkos::ViewAllocateWithoutInitializing("comm::host_receive"), receive_values);
+  const auto host_send = Kokkos::subview(host_send_, std::make_pair(0, send_values));
+  const auto host_receive = Kokkos::subview(host_receive_, std::make_pair(0, receive_values));
+  Kokkos::deep_copy(host_send, Kokkos::subview(send, std::make_pair(0, send_values)));
   MPI_Sendrecv(host_send.data(), send_values, MPI_DOUBLE, to, tag, host_receive.data(), receive_values, MPI_DOUBLE,
                from, tag, comm, MPI_STATUS_IGNORE);
-  Kokkos::deep_copy(receive_used, host_receive);
+  Kokkos::deep_copy(Kokkos::subview(receive, std::make_pair(0, receive_values)), host_receive);
 }
 
 int GhostExchange::sendrecv(int to, int from, const Buffer& send, int send_values, Buffer& receive, int tag) {

@@ -117,6 +117,9 @@ class GhostExchange {
   double skin_ = 0.0;
   std::vector<Stage> stages_;
   ExchangeStats stats_;
+  //! Host staging for MPI when device memory is not host-accessible and MPI is not GPU-aware;
+  //! grown as needed and kept, so that the per-step exchanges allocate nothing.
+  Kokkos::View<double*, HostSpace> host_send_, host_receive_;
 };
 
 }  // namespace polydem::comm
