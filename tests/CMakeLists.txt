@@ -62,9 +62,10 @@ polydem_test(test_triaxial)
 polydem_test(test_neighbor)
 polydem_test(test_lammps_peer)
 polydem_mpi_test(test_mpi_sample 2)
-# Domain decomposition: the same binary at 1, 2 and 4 ranks.
+# Domain decomposition: the same binary at 1, 2, 3 and 4 ranks (3 x 1 x 1: distinct lower and
+# upper neighbours, the two-message path of the exchange).
 polydem_test_exe(test_mpi_domain)
-foreach(np 1 2 4)
+foreach(np 1 2 3 4)
   add_test(NAME test_mpi_domain_np${np}
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe --allow-run-as-root
                    ${MPIEXEC_PREFLAGS} $<TARGET_FILE:test_mpi_domain> ${MPIEXEC_POSTFLAGS})

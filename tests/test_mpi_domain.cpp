@@ -1,4 +1,5 @@
-// Domain decomposition (comm/): the same physics on 1, 2 and 4 ranks. Run under mpirun with
+// Domain decomposition (comm/): the same physics on 1, 2, 3 and 4 ranks (3: two different
+// neighbours along x, the exchange's two-message path). Run under mpirun with
 // each of those rank counts; every check compares the distributed run with an independent
 // reference: the single-process code path (all particles in this process, no exchange at all)
 // or a closed-form value.
@@ -272,9 +273,13 @@ TEST(Domain, ContactHistorySurvivesItsPairCrossingASubdomainBoundary) {
   constexpr int kSteps = 3000;
   PeriodicBox box;
   box.length = Vec3{{10e-3, 10e-3, 10e-3}};
+  // Sphere 0 starts 0.6 mm below the first subdomain boundary along x, whatever the grid, with
+  // sphere 1 beyond it: the pair first straddles the boundary, then its carrier (sphere 0) crosses.
+  const int px = comm::automatic_grid(world_size(), box)[0];
+  const double x0 = (px > 1 ? box.length[0] / px : 5e-3) - 0.6e-3;
   HostParticles h;
-  h.add_sphere(0, Vec3{{3.9e-3, 5e-3, 5e-3}}, r, 2650.0);
-  h.add_sphere(1, Vec3{{3.9e-3 + 2 * r - overlap, 5e-3, 5e-3}}, r, 2650.0);
+  h.add_sphere(0, Vec3{{x0, 5e-3, 5e-3}}, r, 2650.0);
+  h.add_sphere(1, Vec3{{x0 + 2 * r - overlap, 5e-3, 5e-3}}, r, 2650.0);
   h.velocity[0] = Vec3{{v, 0.0, 0.0}};
   h.velocity[1] = Vec3{{v, dv, 0.0}};
   h.flags[0] = h.flags[1] = particle_flag::frozen;
@@ -317,7 +322,7 @@ TEST(Domain, ContactHistorySurvivesItsPairCrossingASubdomainBoundary) {
     EXPECT_NEAR(held.value[2], 0.0, 1e-3 * expected);
     for (int d = 0; d < 3; ++d) EXPECT_NEAR(held.value[d], expected_value(0, d), 1e-12 * expected) << "axis " << d;
   }
-  // 1.5 mm of drift from x = 3.9 mm: across x = 5 mm (2 or 4 ranks: two subdomains along x).
+  // 1.5 mm of drift: across the boundary 0.6 mm ahead.
   if (run.exchange->decomposition().grid()[0] > 1) EXPECT_GE(crossings, 1);
 }
 
