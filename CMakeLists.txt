@@ -48,6 +48,7 @@ add_library(polydem_lib
   src/core/box.cpp
   src/core/particles.cpp
   src/core/pair_records.cpp
+  src/core/grouping.cpp
   src/comm/decomposition.cpp
   src/comm/ghost_exchange.cpp
   src/comm/distribute.cpp

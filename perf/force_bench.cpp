@@ -21,18 +21,13 @@
 #include "app/sample.hpp"
 #include "neighbor/neighbor_search.hpp"
 #include "physics/contact_forces.hpp"
+#include "bench_options.hpp"
 
 using namespace polydem;
 
 namespace {
 
-std::vector<double> parse_list(const std::string& s) {
-  std::vector<double> v;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) v.push_back(std::stod(item));
-  return v;
-}
+using bench::parse_list;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -51,6 +51,7 @@
 #include "comm/ghost_exchange.hpp"
 #include "physics/hertz_mindlin.hpp"
 #include "physics/material.hpp"
+#include "bench_options.hpp"
 
 using namespace polydem;
 
@@ -78,13 +79,7 @@ struct Options {
   bool library_cloud = false;
 };
 
-std::vector<double> parse_list(const std::string& s) {
-  std::vector<double> v;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) v.push_back(std::stod(item));
-  return v;
-}
+using bench::parse_list;
 
 void usage() {
   std::printf(

@@ -3,6 +3,7 @@
 //! attached to one endpoint of the pair, its carrier (see carries_pair in particles.hpp), so that
 //! it follows that particle through reorders and through migration to another rank. Between
 //! two list builds the run loop never touches it: it exists only while the list is rebuilt.
+#include "core/grouping.hpp"
 #include "core/types.hpp"
 
 namespace polydem {
@@ -23,18 +24,15 @@ struct PairRecords {
 //! points every record at its carrier's new index.
 void reorder_carriers(PairRecords& records, const IntView& order);
 
-//! Records grouped by carrier (CSR over particles, inside a group by partner id), for lookups.
-struct PairRecordIndex {
-  IntView start;   //!< particles + 1
-  IntView record;  //!< record numbers, grouped by carrier and sorted by partner id
-};
-PairRecordIndex index_by_carrier(const PairRecords& records, int particles);
+//! Records grouped by carrier (rows over particles), for lookups.
+inline Groups index_by_carrier(const PairRecords& records, int particles) {
+  return group_by_key(records.carrier, records.count, particles);
+}
 
 //! Position of the record of (carrier, partner) in `records`, or −1.
-KOKKOS_INLINE_FUNCTION int find_record(const PairRecordIndex& index, const IdView& partner, int carrier,
-                                       GlobalId partner_id) {
+KOKKOS_INLINE_FUNCTION int find_record(const Groups& index, const IdView& partner, int carrier, GlobalId partner_id) {
   for (int a = index.start(carrier); a < index.start(carrier + 1); ++a)
-    if (partner(index.record(a)) == partner_id) return index.record(a);
+    if (partner(index.member(a)) == partner_id) return index.member(a);
   return -1;
 }
 

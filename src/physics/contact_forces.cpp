@@ -117,7 +117,7 @@ PairRecords ContactForces::history_records(const Particles& p) const {
 void ContactForces::adopt_list(const neighbor::NeighborList& list, const Particles& p, const PairRecords& records) {
   SlotVectorView history("tangential_history", list.pairs());
   if (records.count > 0) {
-    const PairRecordIndex index = index_by_carrier(records, p.size());
+    const Groups index = index_by_carrier(records, p.size());
     const IdView partner = records.partner;
     const auto value = records.value;
     const IndexView offsets = list.offsets, neighbors = list.neighbors;
@@ -145,41 +145,9 @@ void ContactForces::install_list(const neighbor::NeighborList& list, const SlotV
   slot_torque_j_ = SlotVectorView("slot_torque_j", pairs);
 
   // Transposed index: for each particle, the slots in which it is the partner j, in slot order.
-  const int n = list.count;
-  IndexView counts("reverse_counts", n + 1);
-  const IndexView neighbors = list.neighbors;
-  Kokkos::parallel_for(
-      "polydem::reverse_count", Kokkos::RangePolicy<ExecSpace>(0, pairs),
-      KOKKOS_LAMBDA(const int s) { Kokkos::atomic_increment(&counts(neighbors(s))); });
-  IndexView offsets("reverse_offsets", n + 1);
-  Kokkos::parallel_scan(
-      "polydem::reverse_scan", Kokkos::RangePolicy<ExecSpace>(0, n + 1),
-      KOKKOS_LAMBDA(const int i, int& running, const bool final) {
-        if (final) offsets(i) = running;
-        running += i < n ? counts(i) : 0;
-      });
-  IndexView cursor("reverse_cursor", n);
-  IndexView slots("reverse_slots", pairs);
-  Kokkos::parallel_for(
-      "polydem::reverse_fill", Kokkos::RangePolicy<ExecSpace>(0, pairs), KOKKOS_LAMBDA(const int s) {
-        const int j = neighbors(s);
-        slots(offsets(j) + Kokkos::atomic_fetch_add(&cursor(j), 1)) = s;
-      });
-  // The fill order is racy; sorting each (short) row makes the gather order deterministic.
-  Kokkos::parallel_for(
-      "polydem::reverse_sort", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int j) {
-        for (int a = offsets(j) + 1; a < offsets(j + 1); ++a) {
-          const int value = slots(a);
-          int b = a - 1;
-          while (b >= offsets(j) && slots(b) > value) {
-            slots(b + 1) = slots(b);
-            --b;
-          }
-          slots(b + 1) = value;
-        }
-      });
-  reverse_offsets_ = offsets;
-  reverse_slots_ = slots;
+  const Groups reverse = group_by_key(list.neighbors, pairs, list.count);
+  reverse_offsets_ = reverse.start;
+  reverse_slots_ = reverse.member;
 }
 
 void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
