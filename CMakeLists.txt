@@ -74,6 +74,8 @@ add_library(polydem_lib
   src/app/diagnostics.cpp
   src/app/stress_servo_module.cpp
   src/app/triaxial_module.cpp
+  src/app/distributions.cpp
+  src/app/time_series_file.cpp
   src/neighbor/size_levels.cpp
   src/neighbor/cell_grid.cpp
   src/neighbor/stencil.cpp

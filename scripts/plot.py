@@ -8,7 +8,9 @@ Figures 6-8: stress ratio eta, volumetric strain eps_v and mechanical coordinati
 against axial strain eps_1.  From the newest RUN_DIR/snapshot_*.h5: the normal contact force PDF
 N/<N> on log axes (Figure 12) and the connectivity histogram, contacts per particle (Figure 13:
 C <= 6 on a linear axis, C >= 6 on a log axis).  Inputs that do not exist are skipped with a
-message.  Prints the path of every PNG written.  Needs Debian's python3-numpy and
+message.  From RUN_DIR/force_distribution.csv and connectivity.csv ([output] distribution_strains):
+the same two figures with one curve per axial strain written (fig12_force_pdf_by_strain.png,
+fig13_connectivity_by_strain.png).  Prints the path of every PNG written.  Needs Debian's python3-numpy and
 python3-matplotlib; python3-h5py for the snapshot figures.
 
 --series: one curve per --series group (e.g. one prepared sample, i.e. one PSD, sheared at several
@@ -194,6 +196,52 @@ def plot_snapshot(run_dir, out_dir, written):
         high.set_title(r"$C \geq 6$ (log scale)", fontsize=9)
         fig.suptitle(f"{name} (step {step}, {connectivity.size} particles)", fontsize=9)
         save(fig, out_dir, "fig13_connectivity.png", written)
+
+
+def read_table(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in (rows[0].keys() if rows else [])}
+
+
+def plot_distributions(run_dir, out_dir, written):
+    """Figures 12 and 13 at every strain of [output] distribution_strains, one curve each."""
+    forces_path = os.path.join(run_dir, "force_distribution.csv")
+    links_path = os.path.join(run_dir, "connectivity.csv")
+    if not os.path.exists(forces_path) or not os.path.exists(links_path):
+        print(f"plot.py: no force_distribution.csv / connectivity.csv in {run_dir}: skipping the "
+              "distributions by strain ([output] distribution_strains)")
+        return
+    forces, links = read_table(forces_path), read_table(links_path)
+    if not forces or not links:
+        print(f"plot.py: the distribution files in {run_dir} have no rows: skipping them")
+        return
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for step in np.unique(forces["step"]):
+        rows = (forces["step"] == step) & (forces["pdf"] > 0) & (forces["bin_lo"] >= 0)
+        centres = 0.5 * (forces["bin_lo"][rows] + forces["bin_hi"][rows])
+        strain = forces["axial_strain"][rows][0] if np.any(rows) else 0.0
+        ax.semilogy(centres, forces["pdf"][rows], "o-", ms=3, label=rf"$\varepsilon_1$ = {100 * strain:.2f} %")
+    ax.set_xlabel(r"normalised normal contact force $N/\langle N\rangle$")
+    ax.set_ylabel("probability density")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    save(fig, out_dir, "fig12_force_pdf_by_strain.png", written)
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    steps = np.unique(links["step"])
+    width = 0.8 / len(steps)
+    for k, step in enumerate(steps):
+        rows = links["step"] == step
+        strain = links["axial_strain"][rows][0]
+        ax.bar(links["contacts_per_particle"][rows] + (k - 0.5 * (len(steps) - 1)) * width, links["fraction"][rows],
+               width=width, label=rf"$\varepsilon_1$ = {100 * strain:.2f} %")
+    ax.set_yscale("log")
+    ax.set_xlabel("connectivity C (contacts per particle)")
+    ax.set_ylabel("fraction of particles")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    save(fig, out_dir, "fig13_connectivity_by_strain.png", written)
 
 
 # --series: Figures 9-11 and 14-15 of the paper, quantities at the end of the shear against I.
@@ -432,6 +480,7 @@ def main():
     written = []
     plot_thermo(args.run_dir, out_dir, written)
     plot_snapshot(args.run_dir, out_dir, written)
+    plot_distributions(args.run_dir, out_dir, written)
     for path in written:
         print(path)
     if not written:

@@ -34,7 +34,17 @@ directory = "$work/run"
 thermo = 10
 DECK
 "$polydem" "$work/tiny.toml" >"$work/polydem.log" 2>&1 || { cat "$work/polydem.log"; exit 1; }
+# Distributions at two strains, in the layout app/distributions.hpp documents (a plain run writes
+# none: they come from triaxial stages).
+{ echo "stage,step,axial_strain,contacts,mean_normal_force,bin_lo,bin_hi,count,pdf"
+  for s in 100:0 900:0.01; do for k in 0 1 2 3; do
+    echo "3,${s%%:*},${s##*:},10,0.5,0.$k,0.$((k + 1)),$((4 - k)),$((4 - k))"; done; done; } > "$work/run/force_distribution.csv"
+{ echo "stage,step,axial_strain,contacts_per_particle,particles,fraction"
+  for s in 100:0 900:0.01; do for c in 0 1 2 3 4; do echo "3,${s%%:*},${s##*:},$c,2,0.2"; done; done; } > "$work/run/connectivity.csv"
 "$python" "$source_dir/scripts/plot.py" "$work/run" | tee "$work/plot.log"
+for f in fig12_force_pdf_by_strain fig13_connectivity_by_strain; do
+  grep -q "$f.png" "$work/plot.log" || { echo "check_plot.sh: $f.png not written"; exit 1; }
+done
 pngs=$(grep '\.png$' "$work/plot.log" || true)
 [ -n "$pngs" ] || { echo "check_plot.sh: no PNG printed"; exit 1; }
 for png in $pngs; do

@@ -10,7 +10,7 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 cd "$work"
 common=(--set sample.particles=400 --set sample.size_ratio=2.0 --set stage.1.max_inertial_number=0.2
         --set stage.2.max_steps=3000 --set stage.3.axial_strain=0.001 --set output.checkpoint=0
-        --set output.snapshot=0 --set output.thermo=500 --threads 1)
+        --set output.snapshot=0 --set output.thermo=500 --set 'output.distribution_strains=[0.0,0.0005]' --threads 1)
 "$mpiexec" -np 1 --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" --set output.directory='"prep"' \
   --set output.stage_checkpoints=true > prep.log
 ckpt=$(grep -o "end of stage 2: checkpoint [^ ]*" prep.log | awk '{print $NF}')
@@ -32,5 +32,19 @@ for k in ("p", "q", "eta", "eps_1", "eps_v", "solid_fraction", "contacts", "z_me
     worst = max(worst, max(abs(float(x[k]) - float(y[k])) / scale for x, y in zip(a, b)))
 print(f"shear on 1 vs 2 ranks: largest difference {worst:.3g} of the column scale")
 assert worst < 1e-7, worst
+PY
+# The distributions sum every rank's contacts and particles: the same histograms on 1 and 2 ranks.
+/usr/bin/python3 - np1 np2 <<'PY'
+import csv, sys
+for name, exact in (("connectivity.csv", ("step", "contacts_per_particle", "particles")),
+                    ("force_distribution.csv", ("step", "contacts", "bin_lo", "count"))):
+    a = list(csv.DictReader(open(f"{sys.argv[1]}/{name}"))); b = list(csv.DictReader(open(f"{sys.argv[2]}/{name}")))
+    assert len(a) == len(b) and len(a) > 0, (name, len(a), len(b))
+    assert len({r["step"] for r in a}) == 2, name
+    for x, y in zip(a, b):
+        for k in exact: assert float(x[k]) == float(y[k]), (name, k, x, y)
+    if name == "force_distribution.csv":
+        assert all(abs(float(x["mean_normal_force"]) / float(y["mean_normal_force"]) - 1) < 1e-7 for x, y in zip(a, b))
+print("distributions on 1 and 2 ranks: identical histograms")
 PY
 echo "cli_mpi_triaxial: OK"

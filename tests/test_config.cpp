@@ -91,6 +91,15 @@ TEST(Config, EveryClassOfBadInputIsNamed) {
   // timestep neither "auto" nor a positive number
   e = error_for(deck, {"run.timestep=-1.0"});
   EXPECT_THAT(e, HasSubstr("timestep"));
+  // distribution strains: each in [0, 1], ascending
+  e = error_for(deck, {"output.distribution_strains=[0.01, 0.005]"});
+  EXPECT_THAT(e, HasSubstr("distribution_strains"));
+  EXPECT_THAT(e, HasSubstr("ascending"));
+  e = error_for(deck, {"output.distribution_strains=[-0.1]"});
+  EXPECT_THAT(e, HasSubstr("distribution_strains"));
+  e = error_for(deck, {"output.distribution_bin=0"});
+  EXPECT_THAT(e, HasSubstr("0 < distribution_bin"));
+  EXPECT_EQ(error_for(deck, {"output.distribution_strains=[0.0, 0.01]"}), "");
   // an unknown top-level table
   e = error_for(deck + "\n[outptu]\nthermo = 3\n");
   EXPECT_THAT(e, HasSubstr("did you mean 'output'"));

@@ -5,6 +5,8 @@
 #include <cmath>
 
 #include "app/diagnostics.hpp"
+#include "app/distributions.hpp"
+#include "physics/contact_statistics.hpp"
 #include "app/sample.hpp"
 #include "app/stress_servo_module.hpp"
 #include "physics/material.hpp"
@@ -109,6 +111,63 @@ TEST(Diagnostics, RattlersAreRemovedFromTheMechanicalCoordination) {
   EXPECT_NEAR(d.stress[0][0], lattice_xx + f * reach / 3.0 / volume, 1e-10 * lattice_xx);
   EXPECT_NEAR(d.stress[0][1], f * reach / 3.0 / volume, 1e-10 * lattice_xx);
   EXPECT_GT(d.unbalanced_force, 0.0);
+}
+
+namespace {
+std::vector<double> normal_forces_of(const Network& n) {
+  const auto records = n.contacts->forces().contact_records(n.state.particles, n.state.box);
+  const auto magnitudes =
+      Kokkos::create_mirror_view_and_copy(HostSpace(), physics::normal_force_magnitudes(records));
+  return std::vector<double>(magnitudes.data(), magnitudes.data() + magnitudes.extent(0));
+}
+std::vector<int> contacts_per_particle(const Network& n) {
+  const auto counts = Kokkos::create_mirror_view_and_copy(HostSpace(), n.contacts->contact_counts(n.state));
+  return std::vector<int>(counts.data(), counts.data() + n.state.particles.size());
+}
+}  // namespace
+
+TEST(Diagnostics, ForcePdfAndConnectivityOfALatticeMatchHandCounts) {
+  // 54 contacts in x and y at overlap 1 µm, 27 in z at 2 µm: two force values, so the PDF of
+  // N/<N> has exactly two occupied bins, and every sphere has 6 contacts.
+  const double a = 1e-3, a_z = 0.999e-3, r = 0.5005e-3;
+  const Network n = lattice(a, a_z, r);
+  const double fx = hertz(r, r, 2 * r - a), fz = hertz(r, r, 2 * r - a_z);
+  const double mean = (54 * fx + 27 * fz) / 81;
+  const double width = 0.1;
+  const ForceHistogram h = normal_force_histogram(normal_forces_of(n), width, MPI_COMM_NULL);
+  EXPECT_EQ(h.contacts, 81);
+  EXPECT_NEAR(h.mean_normal_force / mean, 1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(h.first_edge, 0.0);
+  const auto bin_x = static_cast<std::size_t>(std::floor(fx / mean / width));
+  const auto bin_z = static_cast<std::size_t>(std::floor(fz / mean / width));
+  ASSERT_EQ(h.counts.size(), bin_z + 1);  // the largest force opens the last bin
+  double integral = 0.0;
+  for (std::size_t k = 0; k < h.counts.size(); ++k) {
+    EXPECT_EQ(h.counts[k], k == bin_x ? 54 : k == bin_z ? 27 : 0) << "bin " << k;
+    integral += h.pdf(k) * width;
+  }
+  EXPECT_NEAR(integral, 1.0, 1e-14);
+  const std::vector<std::int64_t> c = connectivity_histogram(contacts_per_particle(n), MPI_COMM_NULL);
+  ASSERT_EQ(c.size(), 7u);
+  EXPECT_EQ(c[6], 27);
+  for (int k = 0; k < 6; ++k) EXPECT_EQ(c[k], 0);
+}
+
+TEST(Diagnostics, ConnectivityCountsRattlersAndTheExtraContact) {
+  // The rattler network: a free sphere (0 contacts), one touching only the origin sphere (1),
+  // which then has 7; the other 26 lattice spheres keep 6.
+  const double a = 1e-3, r = 0.5005e-3, small = 0.05e-3;
+  const double reach = r + small - 1e-7;
+  const Vec3 diagonal{{1.0 / std::sqrt(3.0), 1.0 / std::sqrt(3.0), 1.0 / std::sqrt(3.0)}};
+  const Network n = lattice(a, a, r, {{Vec3{{1.5 * a, 1.5 * a, 1.5 * a}}, small}, {reach * diagonal, small}});
+  const std::vector<std::int64_t> c = connectivity_histogram(contacts_per_particle(n), MPI_COMM_NULL);
+  const std::vector<std::int64_t> expected{1, 1, 0, 0, 0, 0, 26, 1};
+  EXPECT_EQ(c, expected);
+  // Negative and positive forces: bins start at the floor of the smallest N/<N>.
+  const ForceHistogram h = normal_force_histogram({-1.0, 1.0, 3.0}, 0.5, MPI_COMM_NULL);  // <N> = 1
+  EXPECT_DOUBLE_EQ(h.first_edge, -1.0);
+  const std::vector<std::int64_t> bins{1, 0, 0, 0, 1, 0, 0, 0, 1};  // [-1,-0.5) ... [3,3.5)
+  EXPECT_EQ(h.counts, bins);
 }
 
 TEST(Diagnostics, SizeStatisticsByVolume) {

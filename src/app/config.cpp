@@ -147,6 +147,14 @@ void read_output(TableReader t, OutputConfig& o) {
   o.checkpoint_interval = t.integer("checkpoint", IntRange{0, INT64_MAX / 2}, o.checkpoint_interval);
   o.keep_checkpoints = static_cast<int>(t.integer("keep_checkpoints", IntRange{1, 1000}, o.keep_checkpoints));
   o.stage_checkpoints = t.boolean("stage_checkpoints", o.stage_checkpoints);
+  if (t.has("distribution_strains")) {
+    o.distribution_strains = t.real_list("distribution_strains", RealRange::closed(0.0, 1.0));
+    if (!std::is_sorted(o.distribution_strains.begin(), o.distribution_strains.end()))
+      throw InputError(t.where("distribution_strains") + ": [output] distribution_strains must be ascending");
+  } else {
+    t.declare("distribution_strains");
+  }
+  o.distribution_bin = t.real("distribution_bin", RealRange{0.0, 10.0, false, true}, o.distribution_bin);
   if (t.has("dump_fields")) o.dump_fields = t.choice_list("dump_fields", dump_field_names());
   else t.declare("dump_fields");
   t.finish();

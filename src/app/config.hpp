@@ -83,6 +83,10 @@ struct OutputConfig {
   std::int64_t checkpoint_interval = 0;  //!< checkpoint every N steps (0: only on SIGTERM/SIGINT)
   int keep_checkpoints = 3;
   bool stage_checkpoints = false;        //!< also a checkpoint at the end of every stage
+  //! Normal-force PDF and connectivity histogram when a triaxial stage passes these axial strains
+  //! (see app/distributions.hpp); empty: none.
+  std::vector<double> distribution_strains;
+  double distribution_bin = 0.1;         //!< bin width of the force PDF, in units of <N>
   std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",
                                        "contacts"};
 };

@@ -109,8 +109,8 @@ Diagnostics measure(const SimulationState& state, const ContactModule& contacts,
   d.q_invariant = std::sqrt(1.5 * (deviator.array() * deviator.array()).sum());
   d.eta = d.p != 0.0 ? d.q / d.p : 0.0;
 
-  d.axial_strain = -std::log(box.length[2] / reference.length[2]);
-  d.volumetric_strain = -std::log(volume / reference.volume);
+  d.axial_strain = -std::log(box.length[2] / reference.length[2]) + 0.0;  // + 0.0: 0, not -0, at the reference
+  d.volumetric_strain = -std::log(volume / reference.volume) + 0.0;
   double solid = solid_volume(particles);
   sum_over_ranks(state.comm, solid);
   d.solid_fraction = solid / volume;

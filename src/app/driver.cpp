@@ -10,7 +10,9 @@
 #include "app/rank_reduce.hpp"
 #include "comm/distribute.hpp"
 #include "app/contact_module.hpp"
+#include "app/distributions.hpp"
 #include "app/hdf5_snapshot.hpp"
+#include "app/time_series_file.hpp"
 #include "app/signals.hpp"
 #include "app/diagnostics.hpp"
 #include "app/dump_output.hpp"
@@ -186,7 +188,21 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
               "volume-weighted mean d = %.6g m\n",
               sample_size, sizes.d_min, sizes.d50, sizes.d_max, sizes.d_volume_mean);
   const std::string thermo_csv = (out_dir / "thermo.csv").string();
-  if (!checkpoint && rank == 0) std::filesystem::remove(thermo_csv);
+  // Time series and distributions: a fresh run replaces an earlier run's; a restart keeps the
+  // rows up to its checkpoint's step (what the interrupted run wrote after it is dropped).
+  std::shared_ptr<TimeSeriesFile> series;
+  if (rank == 0) {
+    series = std::make_shared<TimeSeriesFile>((out_dir / "series.h5").string());
+    if (!checkpoint) {
+      for (const char* name : {"thermo.csv", "series.h5", "force_distribution.csv", "connectivity.csv"})
+        std::filesystem::remove(out_dir / name);
+    } else {
+      truncate_csv_after_step(thermo_csv, 0, checkpoint->state.step);
+      for (const char* name : {"force_distribution.csv", "connectivity.csv"})
+        truncate_csv_after_step((out_dir / name).string(), 1, checkpoint->state.step);
+      series->adopt_csv(thermo_csv);
+    }
+  }
   std::shared_ptr<SnapshotWriter> snapshots;
   if (config.output.snapshot_interval > 0 || config.output.snapshot_strain > 0.0)
     snapshots = std::make_shared<SnapshotWriter>(out_dir.string(), MPI_COMM_WORLD,
@@ -259,7 +275,15 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
         simulation.add_module(servo);
       }
       if (dump) simulation.add_module(dump);
-      const StrainReference reference{simulation.state().box.length, simulation.state().box.volume()};
+      // Strains of the thermo columns from the start of the stage (a resumed stage takes the
+      // start's box lengths from the checkpoint, not the box at the restart).
+      StrainReference reference{simulation.state().box.length, simulation.state().box.volume()};
+      if (resuming && checkpoint->extras.numbers.count("stage_length_z")) {
+        PeriodicBox start = simulation.state().box;
+        start.length = Vec3{{checkpoint->extras.numbers.at("stage_length_x"), checkpoint->extras.numbers.at("stage_length_y"),
+                             checkpoint->extras.numbers.at("stage_length_z")}};
+        reference = StrainReference{start.length, start.volume()};
+      }
       ThermoColumns columns;
       columns.names = diagnostic_columns();
       columns.names.insert(columns.names.begin(), "stage");
@@ -274,7 +298,12 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       // Every rank computes the (collective) thermo values; rank 0 prints and writes them.
       simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval,
                                                            rank == 0 ? thermo_csv : std::string(), stage_first_step,
-                                                           stage.steps, rank == 0, std::move(columns)));
+                                                           stage.steps, rank == 0, std::move(columns), series));
+      if (triaxial && !config.output.distribution_strains.empty())
+        simulation.add_module(std::make_shared<DistributionOutput>(
+            out_dir.string(), config.output.distribution_strains, config.output.distribution_bin,
+            static_cast<int>(s + 1), contacts,
+            [triaxial](const SimulationState& st) { return triaxial->axial_strain(st); }, simulation.state().step));
       if (snapshots) {
         // By steps in every stage; by axial strain in triaxial stages.
         SnapshotOutput::StrainMeasure strain;
@@ -286,10 +315,13 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       }
       std::shared_ptr<StepModule> stage_module = triaxial ? std::static_pointer_cast<StepModule>(triaxial)
                                                           : std::static_pointer_cast<StepModule>(servo);
-      const auto extras = [s, stage_first_step, stage_module](const SimulationState&) {
+      const auto extras = [s, stage_first_step, stage_module, reference](const SimulationState&) {
         CheckpointExtras e;
         e.numbers["stage"] = static_cast<double>(s);
         e.numbers["stage_first_step"] = static_cast<double>(stage_first_step);
+        e.numbers["stage_length_x"] = reference.length[0];
+        e.numbers["stage_length_y"] = reference.length[1];
+        e.numbers["stage_length_z"] = reference.length[2];
         if (stage_module) stage_module->save_state(e.numbers);
         return e;
       };
@@ -306,6 +338,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       const std::int64_t remaining = stage.steps - (simulation.state().step - stage_first_step);
       const std::int64_t taken = simulation.run(remaining);
       summary.steps += taken;
+      if (series) series->write();
       const bool out_of_time = triaxial && triaxial->out_of_time();
       if (stop_requested_on_any_rank(MPI_COMM_WORLD) || out_of_time) {
         const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + stop_signal_name();
@@ -353,6 +386,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
       }
     }
   } catch (const SafetyStop&) {
+    if (series) series->write();
     // The state that failed the check is kept for inspection, then the error goes up.
     SimulationState& failed = simulation.state();
     const std::string path = (out_dir / "final.data").string();

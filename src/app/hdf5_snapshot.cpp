@@ -10,6 +10,7 @@
 
 #include "app/atomic_file.hpp"
 #include "app/hdf5_io.hpp"
+#include "physics/contact_statistics.hpp"
 
 namespace polydem::app {
 
@@ -111,18 +112,7 @@ std::string SnapshotWriter::write(const SimulationState& state, const physics::C
     id_j[k] = all_ids[static_cast<std::size_t>(record_j[k])];
   }
   const std::vector<double> normal = flatten(records.normal_force);
-  std::vector<double> normal_magnitude(record_i.size());
-  {
-    const std::vector<double> branch = flatten(records.branch);
-    for (std::size_t k = 0; k < record_i.size(); ++k) {
-      double along = 0.0, length2 = 0.0;
-      for (int d = 0; d < 3; ++d) {
-        along += normal[3 * k + d] * branch[3 * k + d];
-        length2 += branch[3 * k + d] * branch[3 * k + d];
-      }
-      normal_magnitude[k] = along / std::sqrt(length2);  // F·n with n = branch / |branch|
-    }
-  }
+  const std::vector<double> normal_magnitude = to_vector(physics::normal_force_magnitudes(records));
 
   const std::string path = directory_ + "/" + file_name(state.step);
   const std::string temporary = h5::temporary_name(path, comm_);

@@ -36,9 +36,12 @@ ThermoValues compute_thermo(const Particles& p, MPI_Comm comm) {
 }
 
 ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, std::int64_t stage_first_step,
-                           std::int64_t stage_steps, bool print, ThermoColumns extra)
+                           std::int64_t stage_steps, bool print, ThermoColumns extra,
+                           std::shared_ptr<TimeSeriesFile> series)
     : interval_(interval), first_step_(stage_first_step), stage_steps_(stage_steps), print_(print),
-      extra_(std::move(extra)), tty_(print && ::isatty(STDOUT_FILENO)) {
+      extra_(std::move(extra)), series_(std::move(series)), tty_(print && ::isatty(STDOUT_FILENO)) {
+  names_ = {"step", "time", "kinetic_translational", "kinetic_rotational", "volume"};
+  names_.insert(names_.end(), extra_.names.begin(), extra_.names.end());
   for (std::size_t k = 0; k < extra_.names.size(); ++k)
     if (extra_.terminal.empty() ||
         std::find(extra_.terminal.begin(), extra_.terminal.end(), extra_.names[k]) != extra_.terminal.end())
@@ -47,8 +50,7 @@ ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, s
     const bool fresh = !std::ifstream(csv_path).good();
     csv_.open(csv_path, std::ios::app);
     if (fresh) {
-      csv_ << "step,time,kinetic_translational,kinetic_rotational,volume";
-      for (const auto& name : extra_.names) csv_ << "," << name;
+      for (std::size_t k = 0; k < names_.size(); ++k) csv_ << (k ? "," : "") << names_[k];
       csv_ << "\n";
     }
     csv_ << std::setprecision(12);
@@ -90,6 +92,13 @@ void ThermoOutput::write(const SimulationState& state) {
     for (double v : extra) csv_ << "," << v;
     csv_ << "\n";
     csv_.flush();
+  }
+  if (series_) {
+    std::vector<double> row{static_cast<double>(state.step), state.time, t.kinetic_translational,
+                            t.kinetic_rotational, state.box.volume()};
+    row.insert(row.end(), extra.begin(), extra.end());
+    series_->append(names_, row);
+    series_->write_if_due();
   }
 }
 

@@ -5,10 +5,12 @@
 #include <chrono>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <vector>
 #include <string>
 
 #include "app/simulation.hpp"
+#include "app/time_series_file.hpp"
 
 namespace polydem::app {
 
@@ -30,9 +32,11 @@ struct ThermoColumns {
 
 class ThermoOutput : public StepModule {
  public:
-  //! csv_path empty: terminal only. stage_steps: for the ETA.
+  //! csv_path empty: terminal only. stage_steps: for the ETA. `series`: also gets every row
+  //! (the HDF5 copy of the time series), may be null.
   ThermoOutput(std::int64_t interval, const std::string& csv_path, std::int64_t stage_first_step,
-               std::int64_t stage_steps, bool print, ThermoColumns extra = {});
+               std::int64_t stage_steps, bool print, ThermoColumns extra = {},
+               std::shared_ptr<TimeSeriesFile> series = nullptr);
   std::string name() const override { return "thermo"; }
   void setup(SimulationState& state) override;
   void resume(SimulationState& state) override;
@@ -44,6 +48,8 @@ class ThermoOutput : public StepModule {
   std::int64_t interval_, first_step_, stage_steps_;
   bool print_;
   ThermoColumns extra_;
+  std::shared_ptr<TimeSeriesFile> series_;
+  std::vector<std::string> names_;  //!< every column, as in the CSV header
   std::vector<std::size_t> terminal_;  //!< indices of extra columns printed
   std::ofstream csv_;
   std::chrono::steady_clock::time_point start_, last_progress_;

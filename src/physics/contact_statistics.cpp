@@ -110,6 +110,18 @@ ContactSums contact_sums(const ContactForces& forces, const Particles& particles
   return out;
 }
 
+Kokkos::View<double*, MemSpace> normal_force_magnitudes(const ContactRecords& records) {
+  Kokkos::View<double*, MemSpace> magnitude("polydem::normal_force_magnitude", records.count);
+  const auto normal = records.normal_force;
+  const auto branch = records.branch;
+  Kokkos::parallel_for(
+      "polydem::normal_force_magnitudes", Kokkos::RangePolicy<ExecSpace>(0, records.count), KOKKOS_LAMBDA(const int k) {
+        const Vec3 l = load3(branch, k);
+        magnitude(k) = dot(load3(normal, k), l) / math::sqrt(norm2(l));
+      });
+  return magnitude;
+}
+
 ConnectivitySums connectivity_sums(const Kokkos::View<int*, MemSpace>& contact_counts, const Particles& particles) {
   ConnectivityFunctor f;
   f.counts = contact_counts;

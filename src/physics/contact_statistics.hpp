@@ -30,6 +30,10 @@ struct ConnectivitySums {
   double volume_diameter_at_least_2 = 0.0;     //!< Σ V_i d_i over them
 };
 
+//! F·n of each contact record (n = branch / |branch|, from j to i): > 0 compressive. Its
+//! distribution over the contacts is the normal-force PDF of the diagnostics.
+Kokkos::View<double*, MemSpace> normal_force_magnitudes(const ContactRecords& records);
+
 ConnectivitySums connectivity_sums(const Kokkos::View<int*, MemSpace>& contact_counts, const Particles& particles);
 
 }  // namespace polydem::physics
