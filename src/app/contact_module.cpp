@@ -20,6 +20,7 @@ ContactModule::ContactModule(const ContactSettings& settings, const physics::Her
 // sorted for locality (records renumbered); ghosts are appended; the new list is built over
 // owned particles and ghosts and takes each pair's history back from its carrier's records.
 void ContactModule::rebuild(SimulationState& state) {
+  FencedClock clock;
   Particles& particles = state.particles;
   PairRecords records = pending_records_ ? records_ : built_ ? forces_.history_records(particles) : PairRecords(0);
   pending_records_ = false;
@@ -33,16 +34,21 @@ void ContactModule::rebuild(SimulationState& state) {
     // The same check on every rank (the table is global), before anything that could wait.
     neighbor::require_box_fits(state.box, halos.largest());
     exchange_->set_halos(halos, settings_.skin);
+    times_.neighbor += clock.lap();
     exchange_->migrate(particles, state.box, records);
+    times_.comm += clock.lap();
   }
   const auto order = search_->locality_order(particles, state.box, settings_.skin);
   permute(particles, order);
   reorder_carriers(records, order);
+  times_.neighbor += clock.lap();
   if (exchange_) exchange_->borders(particles, state.box);
+  times_.comm += clock.lap();
   neighbor::NeighborList list;
   search_->build(particles, state.box, settings_.skin, list);
   forces_.adopt_list(list, particles, records);
   criterion_.record_build(particles, state.box, settings_.skin);
+  times_.neighbor += clock.lap();
   if (!built_ && (!exchange_ || exchange_->decomposition().rank() == 0)) {
     search_->print_levels(std::cout);
     if (exchange_ && exchange_->decomposition().ranks() > 1)
@@ -113,13 +119,23 @@ void ContactModule::setup(SimulationState& state) {
 void ContactModule::pre_force(SimulationState& state) {
   bool rebuild_now = !built_ || rebuild_requested_ || criterion_.needs_rebuild(state.particles, state.box);
   if (exchange_) rebuild_now = any_rank(exchange_->comm(), rebuild_now);  // every rank rebuilds together
-  if (rebuild_now) rebuild(state);
-  else if (exchange_) exchange_->forward(state.particles);
+  if (rebuild_now) {
+    rebuild(state);
+  } else if (exchange_) {
+    FencedClock clock;
+    exchange_->forward(state.particles);
+    times_.comm += clock.lap();
+  }
 }
 
 void ContactModule::compute_forces(SimulationState& state, ForcePass pass) {
+  FencedClock clock;
   forces_.compute(state.particles, state.box, state.timestep, pass == ForcePass::step);
-  if (exchange_) exchange_->reverse_forces(state.particles);
+  times_.force += clock.lap();
+  if (exchange_) {
+    exchange_->reverse_forces(state.particles);
+    times_.comm += clock.lap();
+  }
 }
 
 void ContactModule::end_of_step(SimulationState& state) {

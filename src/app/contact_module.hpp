@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/simulation.hpp"
+#include "core/fenced_clock.hpp"
 #include "comm/ghost_exchange.hpp"
 #include "neighbor/neighbor_search.hpp"
 #include "neighbor/rebuild_criterion.hpp"
@@ -79,6 +80,8 @@ class ContactModule : public StepModule {
   //! The next pre_force rebuilds the lists whatever the criterion says (after a multi-rank
   //! checkpoint, so that the run and its restart take the same path on).
   void request_rebuild() { rebuild_requested_ = true; }
+  //! Time spent so far in neighbor rebuilds, force passes and ghost communication (this rank).
+  const PhaseTimes& phase_times() const { return times_; }
   //! Runs the safety check now; throws SafetyStop naming the particles and the step.
   void check_safety(const SimulationState& state) const;
 
@@ -94,6 +97,7 @@ class ContactModule : public StepModule {
   bool rebuild_requested_ = false;
   bool pending_records_ = false;  //!< restore_records() was called: rebuild from records_
   PairRecords records_;
+  PhaseTimes times_;
 };
 
 }  // namespace polydem::app

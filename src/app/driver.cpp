@@ -13,6 +13,7 @@
 #include "app/distributions.hpp"
 #include "app/hdf5_snapshot.hpp"
 #include "app/time_series_file.hpp"
+#include "core/fenced_clock.hpp"
 #include "app/signals.hpp"
 #include "app/diagnostics.hpp"
 #include "app/dump_output.hpp"
@@ -27,6 +28,26 @@
 namespace polydem::app {
 
 namespace {
+
+//! The time split of a stage, LAMMPS style: each phase's largest time over the ranks, with the
+//! rest ("other": integration, servos, diagnostics, output) from the total. A fixed key=value
+//! line that perf/step_bench.sh parses.
+void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes& after, std::int64_t steps,
+                      const SimulationState& state) {
+  double phases[3] = {after.neighbor - before.neighbor, after.force - before.force, after.comm - before.comm};
+  long long particles = static_cast<long long>(state.particles.size());
+  MPI_Allreduce(MPI_IN_PLACE, phases, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &particles, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (steps <= 0 || seconds <= 0.0) return;
+  const double other = std::max(0.0, seconds - phases[0] - phases[1] - phases[2]);
+  const double rate = static_cast<double>(particles) * static_cast<double>(steps) / seconds;
+  std::printf("  timing: seconds=%.6g steps=%lld particles=%lld particle_steps_per_second=%.6g neighbor=%.6g "
+              "force=%.6g comm=%.6g other=%.6g (%.0f/%.0f/%.0f/%.0f %%)\n",
+              seconds, static_cast<long long>(steps), particles, rate, phases[0], phases[1], phases[2], other,
+              100 * phases[0] / seconds, 100 * phases[1] / seconds, 100 * phases[2] / seconds, 100 * other / seconds);
+}
+
 
 struct InitialState {
   PeriodicBox box;
@@ -336,7 +357,10 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
         simulation.setup();
       }
       const std::int64_t remaining = stage.steps - (simulation.state().step - stage_first_step);
+      const PhaseTimes before = contacts->phase_times();
+      FencedClock stage_clock;
       const std::int64_t taken = simulation.run(remaining);
+      print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state());
       summary.steps += taken;
       if (series) series->write();
       const bool out_of_time = triaxial && triaxial->out_of_time();

@@ -1,0 +1,205 @@
+#!/usr/bin/env bash
+# Full-step throughput, polydem against Debian's LAMMPS on the same dense polydisperse packings
+# (issue 9). Every case: one packing, the same time step, skin, deformation and number of steps
+# in both codes, runs alternated (polydem 1 rank x T threads, polydem R ranks x 1 thread,
+# LAMMPS multi and LAMMPS bin on R ranks), REPEATS rounds; medians in the table.
+#
+#   perf/step_bench.sh [BUILD_DIR] [OUT_DIR]
+#
+# 1. Packings: the paper deck of each case (inputs/paper/A1.2, A5, A10, A20, B10) prepared by
+#    isotropic compression to p' = 100 kPa at mu = 0.15, mu -> 0.3 and equilibration at p', at
+#    BASE_N particles (A20: 8000, the fewest whose box holds two cut-offs of its largest sphere),
+#    with the settings of results/table1_preparation.md; reused from OUT_DIR/packings when there.
+# 2. Tiled by its period (perf/tile_data.py) to about N = 1e5 (96,000: 2000 x 4x4x3, 8000 x 2x2x3).
+# 3. Both codes run STEPS steps of Hertz-Mindlin with history (mu = 0.3, e = 0.5, no tangential
+#    damping) under a slow constant-volume deformation (z shortening, x and y lengthening, at an
+#    axial rate for I_dmax = RATE_I, 1e-2 by default) so that contacts evolve and lists are
+#    rebuilt (both rebuild when a particle has moved half the skin); skin = 0.2 d_min; Delta t =
+#    polydem's automatic step (0.1 sqrt(m_min / K_max)), handed to LAMMPS.
+# Writes OUT_DIR/step_bench.csv (code,method,psd,size_ratio,n,ranks,threads,steps,seconds,
+# particle_steps_per_second; one row per run), OUT_DIR/step_split.csv (neighbor / force / comm /
+# other seconds per run, polydem and LAMMPS), the logs, and prints the table of medians.
+# Env: CASES (default "log:1.2 log:5 log:10 log:20 linear:10"), STEPS (1000), REPEATS (3),
+#      RANKS (2), THREADS (2), BASE_N (2000), RATE_I (1e-2), LMP_TIMEOUT (900 s per run).
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+src=$(cd "$here/.." && pwd)
+build=$(cd "${1:-$src/build}" && pwd)
+out=${2:-$here/out/step}
+cases=${CASES:-"log:1.2 log:5 log:10 log:20 linear:10"}
+steps=${STEPS:-1000}
+repeats=${REPEATS:-3}
+ranks=${RANKS:-2}
+threads=${THREADS:-2}
+base_n=${BASE_N:-2000}
+rate_i=${RATE_I:-1e-2}
+timeout_s=${LMP_TIMEOUT:-900}
+exe=$build/polydem
+py=/usr/bin/python3; [ -x "$py" ] || py=python3
+mpi=(mpirun --allow-run-as-root --oversubscribe)
+command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps" >&2; exit 1; }
+[ -x "$exe" ] || { echo "no $exe: build polydem first" >&2; exit 1; }
+mkdir -p "$out/packings" "$out/runs"
+export OMP_PROC_BIND=false
+
+deck_of() {  # psd ratio -> paper deck name
+  case "$1:$2" in
+    log:1.2) echo A1.2 ;; log:2) echo A2 ;; log:3) echo A3 ;; log:5) echo A5 ;; log:10) echo A10 ;;
+    log:20) echo A20 ;; linear:5) echo B5 ;; linear:10) echo B10 ;; linear:20) echo B20 ;;
+    *) echo "no paper deck for $1 ratio $2" >&2; exit 1 ;;
+  esac
+}
+
+echo "code,method,psd,size_ratio,n,ranks,threads,steps,seconds,particle_steps_per_second" > "$out/step_bench.csv"
+echo "code,method,psd,size_ratio,n,ranks,threads,steps,seconds,neighbor,force,comm,other,rebuilds" > "$out/step_split.csv"
+
+for c in $cases; do
+  psd=${c%%:*}; ratio=${c##*:}; deck=$(deck_of "$psd" "$ratio")
+  n0=$base_n; tiles="4 4 3"
+  if [ "$deck" = A20 ] || [ "$deck" = B20 ]; then n0=8000; tiles="2 2 3"; fi
+  base=$out/packings/$deck.n$n0.data
+  if [ ! -f "$base" ]; then
+    echo "== preparing $deck at N = $n0 (isotropic compression, 1 thread)"
+    "$exe" "$src/inputs/paper/$deck.toml" --set sample.particles=$n0 --set stage.1.max_inertial_number=0.1 \
+      --set stage.1.settle_inertial_number=2e-3 --set output.directory="\"$out/packings/$deck.prep\"" \
+      --threads 1 > "$out/packings/$deck.prep.log"
+    cp "$out/packings/$deck.prep/final.data" "$base.tmp" && mv "$base.tmp" "$base"
+  fi
+  data=$out/packings/$deck.tiled.data
+  # shellcheck disable=SC2086
+  "$py" "$here/tile_data.py" "$base" "$data" $tiles > /dev/null
+  n=$(awk '/ atoms$/ {print $1; exit}' "$data")
+  d_minmax=$("$py" -c "
+import sys
+d=[float(l.split()[2]) for l in open(sys.argv[1]).read().split('Atoms # sphere')[1].split('Velocities')[0].strip().splitlines()]
+print(min(d), max(d))" "$data")
+  d_min=${d_minmax% *}; d_max=${d_minmax#* }
+  skin=$("$py" -c "print('%.9g' % (0.2 * $d_min))")
+  rate=$("$py" -c "print('%.9g' % ($rate_i / $d_max / (2650 / 1e5) ** 0.5))")
+  half=$("$py" -c "print('%.9g' % (0.5 * $rate))")
+
+  # polydem deck: the prepared packing, mu = 0.3, a run stage at constant volume.
+  cat > "$out/runs/$deck.toml" <<DECK
+[run]
+timestep = "auto"
+[material]
+shear_modulus = 29e9
+poisson_ratio = 0.2
+density = 2650.0
+friction = 0.3
+restitution = 0.5
+[sample]
+file = "$data"
+[neighbor]
+method = "multi"
+skin = 0.2
+[[stage]]
+type = "run"
+steps = $steps
+strain_rate = [$half, $half, -$rate]
+[output]
+thermo = $steps
+DECK
+  run_polydem() {  # method ranks threads tag
+    local dir=$out/runs/$deck.$4 log=$out/runs/$deck.$4.log
+    if [ "$2" = 1 ]; then
+      "$exe" "$out/runs/$deck.toml" --set neighbor.method="\"$1\"" --set output.directory="\"$dir\"" --threads "$3" > "$log"
+    else
+      OMP_NUM_THREADS=$3 "${mpi[@]}" -np "$2" "$exe" "$out/runs/$deck.toml" --set neighbor.method="\"$1\"" \
+        --set output.directory="\"$dir\"" --threads "$3" > "$log"
+    fi
+    local t; t=$(grep -m1 'timing:' "$log")
+    local get; get() { echo "$t" | tr ' ' '\n' | awk -F= -v k="$1" '$1 == k {print $2}'; }
+    local rebuilds; rebuilds=$(awk '/neighbor list rebuilds/ {print $4}' "$log")
+    echo "polydem,$1,$psd,$ratio,$n,$2,$3,$steps,$(get seconds),$(get particle_steps_per_second)" >> "$out/step_bench.csv"
+    echo "polydem,$1,$psd,$ratio,$n,$2,$3,$steps,$(get seconds),$(get neighbor),$(get force),$(get comm),$(get other),$rebuilds" >> "$out/step_split.csv"
+    dt=$(awk '/^done:/ {for (i = 1; i <= NF; ++i) if ($i == "dt") print $(i + 2)}' "$log")
+  }
+  run_lammps() {  # variant
+    local input=$out/runs/$deck.lmp_$1.in log=$out/runs/$deck.lmp_$1.log
+    {
+      echo "units si"
+      echo "atom_style sphere"
+      echo "boundary p p p"
+      echo "newton on"
+      echo "comm_modify vel yes"
+      echo "read_data $data"
+      echo "pair_style granular"
+      # E = 2 G (1 + nu); e = 0.5 (tsuji); x_gamma_t = 0 (polydem's tangential_damping = 0); mu = 0.3
+      echo "pair_coeff * * hertz/material 6.96e10 0.5 0.2 tangential mindlin NULL 0.0 0.3 damping tsuji"
+      case $1 in
+        bin) echo "neighbor $skin bin"
+             echo "neigh_modify delay 0 every 1 check yes one 20000 page 200000" ;;
+        multi*) local k=${1#multi} bounds
+             bounds=$("$py" -c "import sys; a,b,k=float(sys.argv[1]),float(sys.argv[2]),int(sys.argv[3]); print(' '.join('%.9g'%(a*(b/a)**((i+1)/k)*(1.0001 if i==k-1 else 1)) for i in range(k)))" "$d_min" "$d_max" "$k")
+             echo "neighbor $skin multi"
+             echo "neigh_modify delay 0 every 1 check yes one 20000 page 200000 collection/interval $k $bounds"
+             echo "comm_modify mode multi reduce/multi" ;;
+      esac
+      echo "fix 1 all nve/sphere"
+      echo "fix 2 all deform 1 x erate $half y erate $half z erate -$rate remap x"
+      echo "timestep $dt"
+      echo "thermo $steps"
+      echo "run $steps"
+    } > "$input"
+    if timeout "$timeout_s" "${mpi[@]}" -np "$ranks" lmp -in "$input" -log "$log" -screen none </dev/null >/dev/null 2>&1; then
+      local loop atoms secs
+      loop=$(grep -m1 '^Loop time' "$log")
+      secs=$(echo "$loop" | awk '{print $4}')
+      atoms=$(echo "$loop" | awk '{print $(NF-1)}')
+      local rate_ps; rate_ps=$("$py" -c "print('%.6g' % ($atoms * $steps / $secs))")
+      echo "lammps,$1,$psd,$ratio,$n,$ranks,1,$steps,$secs,$rate_ps" >> "$out/step_bench.csv"
+      local row; row=$(awk '/^Pair +\|/ {p=$5} /^Neigh +\|/ {nb=$5} /^Comm +\|/ {c=$5} /^Modify +\|/ {m=$5} /^Other +\|/ {o=$5}
+                             /^Output +\|/ {w=$5} /^Neighbor list builds/ {b=$5}
+                             END {printf "%s,%s,%s,%s,%s", nb, p, c, m + o + w, b}' "$log")
+      echo "lammps,$1,$psd,$ratio,$n,$ranks,1,$steps,$secs,$row" >> "$out/step_split.csv"
+    else
+      echo "lammps,$1,$psd,$ratio,$n,$ranks,1,$steps,failed,0" >> "$out/step_bench.csv"
+      echo "  LAMMPS $1 failed or timed out: $log" >&2
+    fi
+  }
+  k=2; awk -v r="$ratio" 'BEGIN {exit !(r >= 10)}' && k=3
+  echo "== $deck ($psd, ratio $ratio, N = $n, skin $skin m, axial rate $rate 1/s, $steps steps, $repeats rounds)"
+  for r in $(seq 1 "$repeats"); do
+    run_polydem multi 1 "$threads" "multi_1x$threads"
+    run_polydem multi "$ranks" 1 "multi_${ranks}x1"
+    run_lammps "multi$k"
+    run_lammps bin
+    echo "   round $r done (dt = $dt s)"
+  done
+done
+
+"$py" - "$out/step_bench.csv" "$out/step_split.csv" <<'PY'
+import csv, statistics, sys
+rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["seconds"] != "failed"]
+split = list(csv.DictReader(open(sys.argv[2])))
+cases = sorted({(r["psd"], float(r["size_ratio"])) for r in rows}, key=lambda c: (c[0] != "log", c[1]))
+print("\nparticle-steps per second, median of the rounds (N, ranks x threads):")
+print(f"{'psd':7} {'ratio':>5} {'N':>7} | {'polydem 1xT':>12} {'polydem Rx1':>12} | {'LAMMPS multi':>12} {'LAMMPS bin':>12} | best polydem / best LAMMPS")
+for psd, ratio in cases:
+    sel = [r for r in rows if r["psd"] == psd and float(r["size_ratio"]) == ratio]
+    def med(code, pred):
+        v = [float(r["particle_steps_per_second"]) for r in sel if r["code"] == code and pred(r)]
+        return statistics.median(v) if v else float("nan")
+    p1 = med("polydem", lambda r: r["ranks"] == "1")
+    p2 = med("polydem", lambda r: r["ranks"] != "1")
+    lm = med("lammps", lambda r: r["method"].startswith("multi"))
+    lb = med("lammps", lambda r: r["method"] == "bin")
+    best_p = max(x for x in (p1, p2) if x == x) if any(x == x for x in (p1, p2)) else float("nan")
+    best_l = max(x for x in (lm, lb) if x == x) if any(x == x for x in (lm, lb)) else float("nan")
+    print(f"{psd:7} {ratio:5g} {sel[0]['n']:>7} | {p1:12.3g} {p2:12.3g} | {lm:12.3g} {lb:12.3g} | {best_p / best_l:.2f}")
+print("\ntime split, median seconds (neighbor / force / comm / other, rebuilds):")
+for psd, ratio in cases:
+    for code, method_pred, ranks_pred, label in (
+            ("polydem", lambda m: True, lambda r: r == "1", "polydem 1xT"),
+            ("polydem", lambda m: True, lambda r: r != "1", "polydem Rx1"),
+            ("lammps", lambda m: m.startswith("multi"), lambda r: True, "LAMMPS multi"),
+            ("lammps", lambda m: m == "bin", lambda r: True, "LAMMPS bin")):
+        sel = [r for r in split if r["code"] == code and r["psd"] == psd and float(r["size_ratio"]) == ratio
+               and method_pred(r["method"]) and ranks_pred(r["ranks"])]
+        if not sel:
+            continue
+        m = {k: statistics.median(float(r[k] or 0) for r in sel) for k in ("seconds", "neighbor", "force", "comm", "other", "rebuilds")}
+        print(f"  {psd:7} {ratio:5g} {label:13} total {m['seconds']:8.3f}: {m['neighbor']:7.3f} / {m['force']:7.3f} / "
+              f"{m['comm']:7.3f} / {m['other']:7.3f}, {m['rebuilds']:.0f} rebuilds")
+PY
