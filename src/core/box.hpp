@@ -43,6 +43,21 @@ struct PeriodicBox {
   }
 };
 
+//! PeriodicBox::minimum_image with the inverse box lengths computed once (per row of a pair loop)
+//! instead of three divisions per pair. floor(dx · (1/L) + 1/2) and floor(dx / L + 1/2) differ
+//! only for |dx| within an ulp of L/2, beyond every cut-off (the search requires L > 2 cut-offs),
+//! so every pair within reach gets the same image and the same branch vector, bit for bit.
+struct MinimumImage {
+  Vec3 length, inverse;
+  KOKKOS_INLINE_FUNCTION explicit MinimumImage(const PeriodicBox& box)
+      : length(box.length), inverse{{1.0 / box.length[0], 1.0 / box.length[1], 1.0 / box.length[2]}} {}
+  KOKKOS_INLINE_FUNCTION Vec3 operator()(const Vec3& dx) const {
+    Vec3 r;
+    for (int d = 0; d < 3; ++d) r[d] = dx[d] - length[d] * math::floor(dx[d] * inverse[d] + 0.5);
+    return r;
+  }
+};
+
 //! The box after time dt at its current strain rate: L_d ← L_d · exp(rate_d · dt), centre fixed.
 PeriodicBox deformed(const PeriodicBox& box, double dt);
 

@@ -10,9 +10,9 @@ namespace {
 using IndexView = Kokkos::View<int*, MemSpace>;
 
 //! The geometry and kinematics of pair (i, j) through the minimum image.
-KOKKOS_INLINE_FUNCTION bool contact_kinematics(const Particles& p, const PeriodicBox& box, int i, int j,
-                                               ContactKinematics& c) {
-  const Vec3 branch = box.minimum_image(load3(p.position, i) - load3(p.position, j));
+KOKKOS_INLINE_FUNCTION bool contact_kinematics(const Particles& p, const PeriodicBox& box, const MinimumImage& image,
+                                               int i, int j, ContactKinematics& c) {
+  const Vec3 branch = image(load3(p.position, i) - load3(p.position, j));
   const double distance2 = norm2(branch);
   const double radius_sum = p.radius(i) + p.radius(j);
   if (distance2 >= radius_sum * radius_sum) return false;
@@ -160,10 +160,11 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
   Kokkos::parallel_for(
       "polydem::hertz_mindlin_pairs", Kokkos::RangePolicy<ExecSpace>(0, list_.count), KOKKOS_LAMBDA(const int i) {
         Vec3 force_i{{0.0, 0.0, 0.0}}, torque_i{{0.0, 0.0, 0.0}};
+        const MinimumImage image(box);
         for (int s = offsets(i); s < offsets(i + 1); ++s) {
           const int j = neighbors(s);
           ContactKinematics c;
-          if (!contact_kinematics(particles, box, i, j, c)) {
+          if (!contact_kinematics(particles, box, image, i, j, c)) {
             for (int d = 0; d < 3; ++d) {
               if (advance_history) history(s, d) = 0.0;  // contact lost: the spring is released
               slot_force(s, d) = 0.0;
@@ -214,7 +215,7 @@ ContactCheck ContactForces::check(const Particles& p, const PeriodicBox& box) co
       KOKKOS_LAMBDA(const int i, typename MaxLoc::value_type& w) {
         for (int s = offsets(i); s < offsets(i + 1); ++s) {
           ContactKinematics c;
-          if (!contact_kinematics(particles, box, i, neighbors(s), c)) continue;
+          if (!contact_kinematics(particles, box, MinimumImage(box), i, neighbors(s), c)) continue;
           const double ratio = c.overlap / math::fmin(c.radius_i, c.radius_j);
           if (ratio > w.val) {
             w.val = ratio;
@@ -228,7 +229,7 @@ ContactCheck ContactForces::check(const Particles& p, const PeriodicBox& box) co
       KOKKOS_LAMBDA(const int i, int& count) {
         for (int s = offsets(i); s < offsets(i + 1); ++s) {
           ContactKinematics c;
-          if (contact_kinematics(particles, box, i, neighbors(s), c)) ++count;
+          if (contact_kinematics(particles, box, MinimumImage(box), i, neighbors(s), c)) ++count;
         }
       },
       contacts);
@@ -285,7 +286,7 @@ Kokkos::View<int*, MemSpace> ContactForces::contact_counts(const Particles& p, c
         int n = 0;
         ContactKinematics c;
         for (int s = offsets(i); s < offsets(i + 1); ++s)
-          if (contact_kinematics(particles, box, i, neighbors(s), c)) ++n;
+          if (contact_kinematics(particles, box, MinimumImage(box), i, neighbors(s), c)) ++n;
         for (int a = reverse_offsets(i); a < reverse_offsets(i + 1); ++a) {
           const int s = reverse_slots(a);
           int row = 0;  // the owner row of slot s: binary search in offsets
@@ -296,7 +297,7 @@ Kokkos::View<int*, MemSpace> ContactForces::contact_counts(const Particles& p, c
             else hi = mid;
           }
           row = lo;
-          if (contact_kinematics(particles, box, row, i, c)) ++n;
+          if (contact_kinematics(particles, box, MinimumImage(box), row, i, c)) ++n;
         }
         counts(i) = n;
       });
@@ -322,7 +323,7 @@ ContactRecords ContactForces::contact_records(const Particles& p, const Periodic
         int n = 0;
         ContactKinematics c;
         for (int s = offsets(i); s < offsets(i + 1); ++s)
-          if (contact_kinematics(particles, box, i, neighbors(s), c)) ++n;
+          if (contact_kinematics(particles, box, MinimumImage(box), i, neighbors(s), c)) ++n;
         start(i) = n;
       });
   int m = 0;
@@ -352,7 +353,7 @@ ContactRecords ContactForces::contact_records(const Particles& p, const Periodic
         for (int s = offsets(i); s < offsets(i + 1); ++s) {
           const int j = neighbors(s);
           ContactKinematics c;
-          if (!contact_kinematics(particles, box, i, j, c)) continue;
+          if (!contact_kinematics(particles, box, MinimumImage(box), i, j, c)) continue;
           Vec3 displacement = load3(history, s);  // a copy: the history stays as it is
           const ContactResult r = hertz_mindlin(params, c, displacement, 0.0, false);
           const Vec3 normal_part = dot(r.force_on_i, c.normal) * c.normal;
