@@ -4,12 +4,16 @@
 //
 //   neighbor_bench [--n N] [--ratios 1.2,2,...] [--psd log,linear] [--methods bin,multi1,...,auto]
 //                  [--repeats R] [--phi PHI] [--skin F] [--max-seconds S] [--csv FILE]
-//                  [--write-data DIR] [--data-only]
+//                  [--write-data DIR] [--read-data DIR] [--data-only]
 //
 // Configuration: a random non-overlapping cloud at solid fraction 0.3 (app::generate_random_cloud)
 // compressed affinely to --phi (default 0.6; overlaps are fine for a timing). When a box side would
 // fall under twice the largest cut-off (few particles at high size ratio), the compression stops
-// there and the table says so in the phi column.
+// there and the table says so in the phi column. --read-data DIR reads the packings that an earlier
+// --write-data DIR wrote (same --n, ratios and psd; the files keep every digit), which skips the
+// generation (two minutes at ratio 100).
+// Threads: OMP_NUM_THREADS. The table's "cpu (s)" column is the process CPU time per build (median):
+// with one thread on a loaded machine it measures the work better than the wall time "build (s)".
 #include <Kokkos_Core.hpp>
 #include <mpi.h>
 
@@ -17,6 +21,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -41,7 +46,7 @@ struct Options {
   double phi = 0.6;
   double skin_fraction = 0.1;
   double max_seconds = 20.0;  // stop repeating a method once its builds took this long in total
-  std::string csv, data_dir;
+  std::string csv, data_dir, read_dir;
   bool data_only = false;
 };
 
@@ -73,6 +78,7 @@ Options parse(int argc, char** argv) {
     else if (key == "--max-seconds") o.max_seconds = std::stod(value());
     else if (key == "--csv") o.csv = value();
     else if (key == "--write-data") o.data_dir = value();
+    else if (key == "--read-data") o.read_dir = value();
     else if (key == "--data-only") o.data_only = true;
     else throw std::runtime_error("unknown option " + key + " (see the comment at the top of neighbor_bench.cpp)");
   }
@@ -85,6 +91,25 @@ struct Packing {
   double phi = 0.0;
   double d_min = 0.0;
 };
+
+std::string data_name(const std::string& dir, const std::string& psd, double ratio, long long n) {
+  char name[256];
+  std::snprintf(name, sizeof name, "%s/%s_ratio%g_n%lld.data", dir.c_str(), psd.c_str(), ratio, n);
+  return name;
+}
+
+//! A packing written by --write-data (d_max = 1 mm, as make_packing).
+Packing read_packing(const std::string& path, double ratio) {
+  app::LammpsData data = app::read_lammps_data(path);
+  Packing p;
+  p.box = data.box;
+  p.particles = data.particles;
+  p.d_min = 1e-3 / ratio;
+  double solid = 0.0;
+  for (double r : p.particles.radius) solid += 4.0 / 3.0 * 3.14159265358979323846 * r * r * r;
+  p.phi = solid / p.box.volume();
+  return p;
+}
 
 Packing make_packing(const std::string& psd, double ratio, long long n, double phi, double skin_fraction) {
   app::SampleConfig s;
@@ -126,10 +151,20 @@ struct Row {
   double ratio;
   long long n;
   double seconds;
+  double cpu_seconds;  //!< CPU time of the process (all threads) per build, median
   long long candidates, pairs;
   std::size_t memory;
   double phi;
+  long long cells;  //!< stencil cells scanned (table only)
 };
+
+//! CPU time of the whole process: on a loaded machine, with one thread, a better measure of the
+//! work than wall time (it leaves out the time spent waiting for a core).
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -153,12 +188,25 @@ Row run(const std::string& method, const Packing& pack, const Particles& particl
   Particles sorted = particles;  // shares the Views; permute() gives `sorted` new ones
   permute(sorted, search->locality_order(particles, pack.box, skin));
   search->build(sorted, pack.box, skin, list);
-  std::vector<double> times;
+  std::vector<double> times, cpu_times;
   double total = 0.0;
   for (int r = 0; r < o.repeats && (r == 0 || total < o.max_seconds); ++r) {
+    const double cpu0 = process_cpu_seconds();
     search->build(sorted, pack.box, skin, list);
+    cpu_times.push_back(process_cpu_seconds() - cpu0);
     times.push_back(search->stats().build_seconds);
     total += times.back();
+  }
+  {
+    // Fingerprint of the list (offsets and partners, in order): two versions of the code that
+    // store the same list print the same hash.
+    const auto offsets = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list.offsets);
+    const auto partners = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list.neighbors);
+    unsigned long long hash = 1469598103934665603ULL;
+    auto mix = [&hash](long long v) { hash = (hash ^ static_cast<unsigned long long>(v)) * 1099511628211ULL; };
+    for (std::size_t i = 0; i < offsets.extent(0); ++i) mix(offsets(i));
+    for (std::size_t i = 0; i < partners.extent(0); ++i) mix(partners(i));
+    std::fprintf(stderr, "# list %s ratio %g: hash %016llx\n", method.c_str(), ratio, hash);
   }
   if (method == "auto") {
     std::ostringstream levels;
@@ -167,7 +215,7 @@ Row run(const std::string& method, const Packing& pack, const Particles& particl
   }
   const auto& s = search->stats();
   return Row{method == "auto" ? "multi-auto" : kind, s.levels, psd, ratio, static_cast<long long>(particles.size()),
-             median(times), s.candidates, s.pairs, s.memory_bytes, pack.phi};
+             median(times), median(cpu_times), s.candidates, s.pairs, s.memory_bytes, pack.phi, s.cells};
 }
 
 }  // namespace
@@ -184,20 +232,20 @@ int main(int argc, char** argv) {
       if (!csv) throw std::runtime_error("cannot write " + o.csv);
       csv << "method,levels,psd,size_ratio,n,build_seconds,candidates,pairs,memory_bytes\n";
     }
-    std::printf("%-10s %6s %-6s %6s %8s %6s %12s %14s %12s %12s %9s\n", "method", "levels", "psd", "ratio",
-                "n", "phi", "build (s)", "candidates", "pairs", "memory (MB)", "us/part");
+    std::printf("%-10s %6s %-6s %6s %8s %6s %12s %12s %14s %11s %12s %12s %9s\n", "method", "levels", "psd",
+                "ratio", "n", "phi", "build (s)", "cpu (s)", "candidates", "cells", "pairs", "memory (MB)", "us/part");
     for (const auto& psd : o.psds) {
       for (double ratio : o.ratios) {
         const auto t0 = std::chrono::steady_clock::now();
-        const Packing pack = make_packing(psd, ratio, o.n, o.phi, o.skin_fraction);
+        const Packing pack = o.read_dir.empty() ? make_packing(psd, ratio, o.n, o.phi, o.skin_fraction)
+                                                : read_packing(data_name(o.read_dir, psd, ratio, o.n), ratio);
         std::fprintf(stderr, "# %s ratio %g: %zu particles, phi %.3f, box %.4g m, generated in %.1f s\n",
                      psd.c_str(), ratio, pack.particles.size(), pack.phi, pack.box.length[0],
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         if (!o.data_dir.empty()) {
-          char name[256];
-          std::snprintf(name, sizeof name, "%s/%s_ratio%g_n%lld.data", o.data_dir.c_str(), psd.c_str(), ratio, o.n);
+          const std::string name = data_name(o.data_dir, psd, ratio, o.n);
           app::write_lammps_data(name, pack.box, pack.particles, "neighbor_bench packing");
-          std::printf("# data %s d_min %.9g skin %.9g phi %.4f\n", name, pack.d_min, o.skin_fraction * pack.d_min,
+          std::printf("# data %s d_min %.9g skin %.9g phi %.4f\n", name.c_str(), pack.d_min, o.skin_fraction * pack.d_min,
                       pack.phi);
         }
         if (o.data_only) continue;
@@ -205,8 +253,9 @@ int main(int argc, char** argv) {
         particles.copy_from_host(pack.particles);
         for (const auto& method : o.methods) {
           const Row r = run(method, pack, particles, psd, ratio, o);
-          std::printf("%-10s %6d %-6s %6g %8lld %6.3f %12.5f %14lld %12lld %12.2f %9.3f\n", r.method.c_str(),
-                      r.levels, r.psd.c_str(), r.ratio, r.n, r.phi, r.seconds, r.candidates, r.pairs,
+          std::printf("%-10s %6d %-6s %6g %8lld %6.3f %12.5f %12.5f %14lld %11lld %12lld %12.2f %9.3f\n",
+                      r.method.c_str(), r.levels, r.psd.c_str(), r.ratio, r.n, r.phi, r.seconds, r.cpu_seconds,
+                      r.candidates, r.cells, r.pairs,
                       r.memory / 1e6, 1e6 * r.seconds / r.n);
           std::fflush(stdout);
           if (csv) {

@@ -1,5 +1,6 @@
 #include "neighbor/multi_level_search.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,18 +14,59 @@ namespace polydem::neighbor {
 
 namespace {
 
+//! Count pass: counts candidates and pairs, and keeps the first `capacity` partners of the row in
+//! its row of the cache, so that the fill pass copies them instead of walking the stencils again.
 struct CountVisitor {
+  Kokkos::View<int**, MemSpace> cache;
+  int row;
+  int capacity;
   long long candidates = 0;
+  long long cells = 0;
   int pairs = 0;
+  KOKKOS_INLINE_FUNCTION void cell() { ++cells; }
   KOKKOS_INLINE_FUNCTION void candidate() { ++candidates; }
-  KOKKOS_INLINE_FUNCTION void pair(int) { ++pairs; }
+  KOKKOS_INLINE_FUNCTION void pair(int j) {
+    if (pairs < capacity) cache(row, pairs) = j;
+    ++pairs;
+  }
 };
 
 struct FillVisitor {
   Kokkos::View<int*, MemSpace> neighbors;
   int next;
+  KOKKOS_INLINE_FUNCTION void cell() {}
   KOKKOS_INLINE_FUNCTION void candidate() {}
   KOKKOS_INLINE_FUNCTION void pair(int j) { neighbors(next++) = j; }
+};
+
+//! The count pass as a functor: an array reduction of {candidates, cells scanned} (the same
+//! code on Kokkos 3.x and 4.x), with pairs per row into `offsets` and the cache.
+struct CountPass {
+  using value_type = long long[];
+  using size_type = int;
+  int value_count = 2;
+  PairTraversal traversal;
+  Kokkos::View<int*, MemSpace> offsets, slot_particle;
+  Kokkos::View<int**, MemSpace> cache;
+  int capacity;
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int k, long long* sums) const {
+    CountVisitor visit{cache, k, capacity};
+    traversal.for_each_partner(k, visit);
+    offsets(slot_particle(k)) = visit.pairs;
+    sums[0] += visit.candidates;
+    sums[1] += visit.cells;
+  }
+  KOKKOS_INLINE_FUNCTION void init(long long* sums) const { sums[0] = sums[1] = 0; }
+  KOKKOS_INLINE_FUNCTION void join(long long* a, const long long* b) const {
+    a[0] += b[0];
+    a[1] += b[1];
+  }
+  // Kokkos 3.x joins through volatile pointers (4.x through the overload above).
+  KOKKOS_INLINE_FUNCTION void join(volatile long long* a, const volatile long long* b) const {
+    a[0] += b[0];
+    a[1] += b[1];
+  }
 };
 
 //! Smallest and largest radius over owned particles and ghosts.
@@ -51,14 +93,16 @@ SizeLevels MultiLevelSearch::levels_for(const Particles& particles, double skin,
 // Chooses the level count on the configuration at hand by a deterministic cost model rather
 // than by timing builds: a timed choice can differ between two runs of the same input, and with
 // it the list order, the force summation order and so the trajectory. Cost of a count =
-// candidate pairs examined + kLevelOverhead candidate-equivalents per particle and level (each
-// level adds a stencil walk in a coarser grid for every finer particle: measured at about 7 ns
-// per candidate for multi against 1 ns for bin). The best count depends on the size
-// distribution (the paper found 2 to 3 for continuous PSDs; samples with many fines gain from
-// more). Counts go from the most levels down, stopping once the cost is more than twice the best.
+// candidate pairs examined + kCellCost candidate-equivalents per stencil cell scanned (each
+// level adds a stencil walk in a coarser grid for every finer particle). kCellCost was fitted
+// on the log-diameter packings of perf/neighbor_bench, N = 1e5, one thread (2026-12-13): about
+// 2 ns per candidate, and the measured fastest count (1 level at ratio 1.2, 2 at 10, 4 at 100)
+// needs 3.8 < kCellCost < 5.2. The best count depends on the size distribution (the paper found
+// 2 to 3 for continuous PSDs; samples with many fines gain from more). Counts go from the most
+// levels down, stopping once the cost is more than twice the best.
 void MultiLevelSearch::choose_level_count(const Particles& particles, const PeriodicBox& box, double skin,
                                           NeighborList& list) {
-  constexpr double kLevelOverhead = 20.0;
+  constexpr double kCellCost = 4.5;
   const auto [r_min, r_max] = radius_range(particles);
   const double ratio = (2.0 * r_max + skin) / (2.0 * r_min + skin);
   // One more level per doubling of the size range, at most kAutoMaxLevels.
@@ -67,7 +111,7 @@ void MultiLevelSearch::choose_level_count(const Particles& particles, const Peri
   double best = std::numeric_limits<double>::max();
   for (int count = candidates; count >= 1; --count) {
     build_with(levels_for(particles, skin, count), particles, box, skin, list);
-    const double cost = static_cast<double>(stats_.candidates) + kLevelOverhead * particles.with_ghosts() * count;
+    const double cost = static_cast<double>(stats_.candidates) + kCellCost * static_cast<double>(stats_.cells);
     auto_costs_[static_cast<std::size_t>(count - 1)] = cost;
     if (cost < best) {
       best = cost;
@@ -120,46 +164,58 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
   make_stencils(grids_, stencils_);
   const PairTraversal traversal(grids_, stencils_, bins_, box, skin, particles);
 
-  // Count pass: pairs per row (row = particle index) and candidates examined.
+  // Count pass: pairs per row (row = particle index) and candidates examined; the first
+  // cache_capacity_ partners of every row go to the cache (slot order).
   if (list.offsets.extent(0) != static_cast<std::size_t>(n) + 1)
     list.offsets = Kokkos::View<int*, MemSpace>("neighbor::offsets", n + 1);
+  if (row_cache_.extent(0) != static_cast<std::size_t>(n) ||
+      row_cache_.extent(1) != static_cast<std::size_t>(cache_capacity_))
+    row_cache_ = Kokkos::View<int**, MemSpace>(Kokkos::ViewAllocateWithoutInitializing("neighbor::row_cache"), n,
+                                               cache_capacity_);
   const auto offsets = list.offsets;
   const auto slot_particle = bins_.slot_particle;
-  long long candidates = 0;
-  Kokkos::parallel_reduce(
-      "neighbor::count_pairs", Kokkos::RangePolicy<ExecSpace>(0, n),
-      KOKKOS_LAMBDA(const int k, long long& examined) {
-        CountVisitor visit;
-        traversal.for_each_partner(k, visit);
-        offsets(slot_particle(k)) = visit.pairs;
-        examined += visit.candidates;
-      },
-      candidates);
+  const auto cache = row_cache_;
+  const int capacity = cache_capacity_;
+  long long sums[2] = {0, 0};
+  Kokkos::parallel_reduce("neighbor::count_pairs", Kokkos::RangePolicy<ExecSpace>(0, n),
+                          CountPass{2, traversal, offsets, slot_particle, cache, capacity}, sums);
+  const long long candidates = sums[0];
   const int pairs = counts_to_offsets(offsets);
 
-  // Fill pass: the same traversal writes each row into its reserved range.
+  // Fill pass: rows that fitted in the cache are copied from it; the others walk the stencils
+  // again (the same traversal, so the same partners in the same order).
   if (list.neighbors.extent(0) != static_cast<std::size_t>(pairs))
     list.neighbors = Kokkos::View<int*, MemSpace>(Kokkos::ViewAllocateWithoutInitializing("neighbor::neighbors"), pairs);
   const auto neighbors = list.neighbors;
   Kokkos::parallel_for(
       "neighbor::fill_pairs", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int k) {
-        FillVisitor visit{neighbors, offsets(slot_particle(k))};
-        traversal.for_each_partner(k, visit);
+        const int i = slot_particle(k);
+        const int begin = offsets(i), count = offsets(i + 1) - begin;
+        if (count <= capacity) {
+          for (int c = 0; c < count; ++c) neighbors(begin + c) = cache(k, c);
+        } else {
+          FillVisitor visit{neighbors, begin};
+          traversal.for_each_partner(k, visit);
+        }
       });
   list.count = n;
   list.cutoff_skin = skin;
 
   stats_.candidates = candidates;
+  stats_.cells = sums[1];
   stats_.pairs = pairs;
   stats_.levels = levels_.count();
-  stats_.memory_bytes = bins_.memory_bytes() + stencils_.offsets.span() * sizeof(int) +
+  stats_.memory_bytes = bins_.memory_bytes() + row_cache_.span() * sizeof(int) +
                         (list.offsets.span() + list.neighbors.span()) * sizeof(int);
+  // Room for about twice the mean row at the next build (the list changes little between builds).
+  const int mean_row = n > 0 ? (pairs + n - 1) / n : 0;
+  cache_capacity_ = std::max(kMinCacheCapacity, std::min(kMaxCacheCapacity, 2 * mean_row + 2));
 }
 
 void MultiLevelSearch::print_levels(std::ostream& out) const {
   out << "neighbor search '" << method_ << "': " << levels_.count() << " level(s)";
   if (!auto_costs_.empty()) {
-    out << ", chosen automatically by cost (candidates + per-level overhead)";
+    out << ", chosen automatically by cost (candidates + 4.5 x cells scanned)";
     char cell[64];
     for (std::size_t c = 0; c < auto_costs_.size(); ++c) {
       if (auto_costs_[c] == 0.0) continue;  // not tried: the descent stopped above it

@@ -50,6 +50,11 @@ class MultiLevelSearch final : public NeighborSearch {
   LevelGrids grids_;
   CellBins bins_;
   StencilTable stencils_;
+  //! First partners of every row (by slot) found by the count pass, copied by the fill pass;
+  //! rows longer than the capacity are walked again. Kept between builds.
+  Kokkos::View<int**, MemSpace> row_cache_;
+  static constexpr int kMinCacheCapacity = 4, kMaxCacheCapacity = 16;
+  int cache_capacity_ = 8;  //!< for the next build: set from the mean row length of the last
   NeighborStats stats_;
 };
 

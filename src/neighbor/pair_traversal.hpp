@@ -9,6 +9,12 @@
 //! particle j in the remaining cells is a candidate; it becomes a pair when
 //! |minimum_image(x_i − x_j)| < r_i + r_j + skin.
 //!
+//! The stencil is walked as nested z, y, x loops in the order of the cells' (z, y, x) offsets:
+//! a plane or row of cells whose gap alone is beyond the reach is skipped at once, and in a dense
+//! grid the cells of one row that are neighbours in memory (consecutive x, same periodic image)
+//! are scanned as one contiguous range of slots. The candidates, and their order, are those of a
+//! cell-by-cell walk of the stencil.
+//!
 //! With ghosts (particle indices >= owned) a pair is kept only on the rank that owns its
 //! carrier (carries_pair: the smaller sphere), so that every pair is stored exactly once over
 //! all ranks. A ghost row therefore skips the coarser levels (there it would be the carrier)
@@ -37,80 +43,144 @@ struct PairTraversal {
         slot_level(b.slot_level), slot_key(b.slot_key), slot_position(b.slot_position),
         slot_radius(b.slot_radius), box(bx), skin(sk), owned(particles.size()), id(particles.id) {}
 
-  //! Calls visit.candidate() for every candidate and visit.pair(j) (j a particle index) for every
+  //! What the candidate loop needs to know about the particle whose partners it looks for.
+  struct Probe {
+    Vec3 x;
+    double r;
+    int i;  //!< particle index
+    bool ghost_row;
+    bool few_cells;  //!< the level's grid has a side with under 3 cells: minimum image needed
+  };
+
+  //! Calls visit.cell() for every stencil cell within reach, visit.candidate() for every candidate and visit.pair(j) (j a particle index) for every
   //! pair of the particle in slot k that this slot owns.
   template <class Visitor>
   KOKKOS_INLINE_FUNCTION void for_each_partner(const int k, Visitor& visit) const {
-    const Vec3 x = load3(slot_position, k);
-    const double r = slot_radius(k);
+    Probe p;
+    p.x = load3(slot_position, k);
+    p.r = slot_radius(k);
+    p.i = slot_particle(k);
+    p.ghost_row = p.i >= owned;
     const int home = slot_level(k);
-    const int i = slot_particle(k);
-    const bool ghost_row = i >= owned;
-    const int last_level = ghost_row ? home + 1 : grids.count;
+    const int last_level = p.ghost_row ? home + 1 : grids.count;
     for (int L = home; L < last_level; ++L) {
       const GridGeometry& g = grids.level[L];
       if (g.particles == 0) continue;
+      const LevelStencil& st = stencils.level[L];
       int cell[3];
-      double below[3], above[3];  // distances from x to the lower and upper faces of its cell
-      bool few_cells = false;     // a side with under 3 cells: separations by minimum image there
+      double below2[3], above2[3];  // squared distances from x to the lower and upper faces of its cell
+      p.few_cells = false;
       for (int d = 0; d < 3; ++d) {
-        cell[d] = g.coordinate(x[d], d);
-        below[d] = x[d] - (g.origin[d] + cell[d] * g.cell_length[d]);
-        above[d] = g.cell_length[d] - below[d];
-        few_cells = few_cells || g.cells[d] < 3;
+        cell[d] = g.coordinate(p.x[d], d);
+        const double below = p.x[d] - (g.origin[d] + cell[d] * g.cell_length[d]);
+        const double above = g.cell_length[d] - below;
+        below2[d] = below * below;
+        above2[d] = above * above;
+        p.few_cells = p.few_cells || g.cells[d] < 3;
       }
-      const double reach = r + g.max_radius + skin;
+      const double reach = p.r + g.max_radius + skin;
       const double reach2 = reach * reach;
-      const int s = L == home ? StencilTable::same_level(L) : StencilTable::cross_level(L);
-      for (int row = stencils.begin[s]; row < stencils.begin[s + 1]; ++row) {
-        int c[3];
-        Vec3 shift;  // periodic image of the neighbour cell: x_j + shift lies next to x
-        double gap2 = 0.0;
-        for (int d = 0; d < 3; ++d) {
-          const int o = stencils.offsets(row, d);
-          c[d] = cell[d] + o;
-          shift[d] = 0.0;
-          if (g.cells[d] >= 3) {
-            if (o != 0) {
-              const double gap = o < 0 ? below[d] : above[d];
-              gap2 += gap * gap;
+      // Same level: the half stencil (forward cells; in the home cell, later slots only), or with
+      // a side under 3 cells the whole deduplicated box with later slots only. Cross level: all.
+      const bool half = L == home && st.half;
+      const int min_slot_all = (L == home && !st.half) ? k + 1 : 0;
+      for (int dz = half ? 0 : st.lo[2]; dz <= st.hi[2]; ++dz) {
+        int cz;
+        double sz, gz2;
+        neighbour_cell(g, 2, cell[2], dz, below2, above2, cz, sz, gz2);
+        if (gz2 >= reach2) continue;  // the whole plane is beyond reach
+        for (int dy = (half && dz == 0) ? 0 : st.lo[1]; dy <= st.hi[1]; ++dy) {
+          int cy;
+          double sy, gy2;
+          neighbour_cell(g, 1, cell[1], dy, below2, above2, cy, sy, gy2);
+          // The whole row is beyond reach (rounding cannot make a cell of it nearer: sums of
+          // non-negative terms are monotone in every term).
+          if (gy2 + gz2 >= reach2) continue;
+          const bool home_row = half && dz == 0 && dy == 0;
+          // A run of cells scanned as one slot range: [run_first, run_last), periodic shift run_sx.
+          bool run_open = false;
+          int run_first = 0, run_last = 0;
+          double run_sx = 0.0;
+          for (int dx = home_row ? 0 : st.lo[0]; dx <= st.hi[0]; ++dx) {
+            int cx;
+            double sx, gx2;
+            neighbour_cell(g, 0, cell[0], dx, below2, above2, cx, sx, gx2);
+            if ((gx2 + gy2) + gz2 >= reach2) continue;  // the sum of a cell-by-cell walk, bit for bit
+            visit.cell();
+            const long long key = g.key(cx, cy, cz);
+            const long long bucket = g.bucket(key);
+            int first = bucket_start(bucket);
+            const int last = bucket_start(bucket + 1);
+            // Later slots only: in the home cell of a half stencil, or everywhere (min_slot_all).
+            const int min_slot = (home_row && dx == 0) ? k + 1 : min_slot_all;
+            if (first < min_slot) first = min_slot;
+            if (!g.dense) {  // hashed: a bucket may hold other cells too, so one cell at a time
+              scan(p, first, last, key, false, Vec3{{sx, sy, sz}}, visit);
+              continue;
             }
-            if (c[d] < 0) {
-              c[d] += g.cells[d];
-              shift[d] = -box.length[d];
-            } else if (c[d] >= g.cells[d]) {
-              c[d] -= g.cells[d];
-              shift[d] = box.length[d];
+            // Dense: extend the open run when this cell's slots follow it in the same image. A cell
+            // joined this way never needs "later slots only" beyond the run's: the home cell of a
+            // half stencil opens its run (and its successors' slots all come after k), and with
+            // min_slot_all every cell has the same bound.
+            if (run_open && first == run_last && sx == run_sx) {
+              if (last > run_last) run_last = last;
+              continue;
             }
-          } else if (c[d] >= g.cells[d]) {
-            c[d] -= g.cells[d];  // the neighbour lies on both sides: no face to measure from
+            if (run_open) scan(p, run_first, run_last, 0, true, Vec3{{run_sx, sy, sz}}, visit);
+            run_open = true;
+            run_first = first;
+            run_last = last < first ? first : last;
+            run_sx = sx;
           }
-        }
-        if (gap2 >= reach2) continue;
-        const bool ordered = stencils.offsets(row, 3) != 0;
-        const long long key = g.key(c[0], c[1], c[2]);
-        const long long bucket = g.bucket(key);
-        const int last = bucket_start(bucket + 1);
-        for (int m = bucket_start(bucket); m < last; ++m) {
-          if (!g.dense && slot_key(m) != key) continue;  // another cell hashed to this bucket
-          if (ordered && m <= k) continue;
-          visit.candidate();
-          // x − (x_j + shift) is the minimum image for every pair within reach (cells no smaller
-          // than the reach, at least 3 per side), computed with the same operations as
-          // PeriodicBox::minimum_image, so both agree to the bit.
-          Vec3 dx;
-          for (int d = 0; d < 3; ++d) dx[d] = (x[d] - slot_position(m, d)) - shift[d];
-          if (few_cells) dx = box.minimum_image(dx);
-          const double cut = r + slot_radius(m) + skin;
-          if (norm2(dx) >= cut * cut) continue;
-          const int j = slot_particle(m);
-          if (ghost_row || j >= owned) {  // kept only where its carrier is owned
-            const int carrier = carries_pair(r, id(i), slot_radius(m), id(j)) ? i : j;
-            if (carrier >= owned) continue;
-          }
-          visit.pair(j);
+          if (run_open) scan(p, run_first, run_last, 0, true, Vec3{{run_sx, sy, sz}}, visit);
         }
       }
+    }
+  }
+
+  //! Cell coordinate c, periodic shift s (x_j + shift lies next to x) and squared gap g2 of the
+  //! neighbour at offset o along side d of a cell at coordinate home.
+  KOKKOS_INLINE_FUNCTION void neighbour_cell(const GridGeometry& g, const int d, const int home, const int o,
+                                             const double* below2, const double* above2, int& c, double& s,
+                                             double& g2) const {
+    c = home + o;
+    s = 0.0;
+    g2 = 0.0;
+    if (g.cells[d] >= 3) {
+      if (o != 0) g2 = o < 0 ? below2[d] : above2[d];
+      if (c < 0) {
+        c += g.cells[d];
+        s = -box.length[d];
+      } else if (c >= g.cells[d]) {
+        c -= g.cells[d];
+        s = box.length[d];
+      }
+    } else if (c >= g.cells[d]) {
+      c -= g.cells[d];  // the neighbour lies on both sides: no face to measure from
+    }
+  }
+
+  //! The candidates in slots [first, last) (of cell `key` only, unless `dense`).
+  template <class Visitor>
+  KOKKOS_INLINE_FUNCTION void scan(const Probe& p, const int first, const int last, const long long key,
+                                   const bool dense, const Vec3& shift, Visitor& visit) const {
+    for (int m = first; m < last; ++m) {
+      if (!dense && slot_key(m) != key) continue;  // another cell hashed to this bucket
+      visit.candidate();
+      // x − (x_j + shift) is the minimum image for every pair within reach (cells no smaller
+      // than the reach, at least 3 per side), computed with the same operations as
+      // PeriodicBox::minimum_image, so both agree to the bit.
+      Vec3 dx;
+      for (int d = 0; d < 3; ++d) dx[d] = (p.x[d] - slot_position(m, d)) - shift[d];
+      if (p.few_cells) dx = box.minimum_image(dx);
+      const double cut = p.r + slot_radius(m) + skin;
+      if (norm2(dx) >= cut * cut) continue;
+      const int j = slot_particle(m);
+      if (p.ghost_row || j >= owned) {  // kept only where its carrier is owned
+        const int carrier = carries_pair(p.r, id(p.i), slot_radius(m), id(j)) ? p.i : j;
+        if (carrier >= owned) continue;
+      }
+      visit.pair(j);
     }
   }
 };
