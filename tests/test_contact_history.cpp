@@ -2,6 +2,8 @@
 // whole runs. A rebuild that dropped, scrambled or mis-signed a tangential spring fails here.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <algorithm>
 #include <map>
 #include <numeric>
@@ -109,7 +111,8 @@ namespace {
 //! under a box shear, run through the real contact module: search, rebuilds, locality sort,
 //! history transfer. Frictional collisions make and break contacts throughout. Returns the final
 //! state in id order.
-HostParticles run_gas(const std::string& method, int levels, int steps) {
+HostParticles run_gas(const std::string& method, int levels, int steps,
+                      physics::Assembly assembly = physics::Assembly::automatic) {
   app::Simulation sim(gas_state(), IntegratorSettings{});
   app::ContactSettings settings;
   settings.method = method;
@@ -117,6 +120,7 @@ HostParticles run_gas(const std::string& method, int levels, int steps) {
   settings.skin = 0.02e-3;
   settings.max_overlap_ratio = 1.0;
   auto contacts = std::make_shared<app::ContactModule>(settings, paper_material(0.5, 0.3));
+  contacts->forces().set_assembly(assembly);
   sim.add_module(contacts);
   sim.setup();
   sim.run(steps);
@@ -150,6 +154,21 @@ TEST(ContactHistory, SameInputSameThreadsSameTrajectoryBitwise) {
       ASSERT_EQ(a.position[i][d], b.position[i][d]) << i;
       ASSERT_EQ(a.angular_velocity[i][d], b.angular_velocity[i][d]) << i;
     }
+}
+
+TEST(ContactHistory, SerialAndGatherAssemblyGiveTheSameBits) {
+  // The serial pass adds each pair's share to j in the gather's order: the same trajectory,
+  // bit for bit (memcmp: signed zeros included), through contacts made and lost and rebuilds.
+  const HostParticles a = run_gas("multi", 2, 1500, physics::Assembly::gather);
+  const HostParticles b = run_gas("multi", 2, 1500, physics::Assembly::serial);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.angular_velocity.data(), b.angular_velocity.data(), a.size() * sizeof(Vec3)), 0);
+  // the serial path is the one taken when asked for (host memory)
+  physics::ContactForces probe(paper_material(0.5, 0.3));
+  probe.set_assembly(physics::Assembly::serial);
+  EXPECT_EQ(probe.assembly_in_use(), physics::Assembly::serial);
 }
 
 TEST(ContactHistory, MultiAndBrutePathsAgreeThroughRebuilds) {

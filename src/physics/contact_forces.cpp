@@ -1,5 +1,7 @@
 #include "physics/contact_forces.hpp"
 
+#include <cmath>
+
 #include <stdexcept>
 #include <string>
 
@@ -150,7 +152,72 @@ void ContactForces::install_list(const neighbor::NeighborList& list, const SlotV
   reverse_slots_ = reverse.member;
 }
 
+Assembly ContactForces::assembly_in_use() const {
+  constexpr bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
+  if (!host_memory) return Assembly::gather;
+  if (assembly_ != Assembly::automatic) return assembly_;
+  return ExecSpace().concurrency() == 1 ? Assembly::serial : Assembly::gather;
+}
+
+void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
+  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible) {
+    const HertzMindlinParams params = params_;
+    const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
+    const SlotVectorView history = history_, slot_force = slot_force_;
+    const Particles particles = p;
+    const VectorView force = p.force, torque = p.torque;
+    const int rows = list_.count;
+    if (static_cast<int>(partner_sums_.extent(0)) < rows)
+      partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
+    const auto partner = partner_sums_;
+    for (int i = 0; i < rows; ++i)
+      for (int d = 0; d < 6; ++d) partner(i, d) = 0.0;
+    const MinimumImage image(box);
+    for (int i = 0; i < rows; ++i) {
+      Vec3 force_i{{0.0, 0.0, 0.0}}, torque_i{{0.0, 0.0, 0.0}};
+      for (int s = offsets(i); s < offsets(i + 1); ++s) {
+        const int j = neighbors(s);
+        ContactKinematics c;
+        if (!contact_kinematics(particles, box, image, i, j, c)) {
+          // Released spring and a zero slot force, written only where not zero already (most
+          // listed pairs out of contact stay so); the gather's "+ 0" on j's torque sum turns a
+          // −0 into +0, repeated here so that both paths give the same bits.
+          for (int d = 0; d < 3; ++d) {
+            if (advance_history && (history(s, d) != 0.0 || std::signbit(history(s, d)))) history(s, d) = 0.0;
+            if (slot_force(s, d) != 0.0 || std::signbit(slot_force(s, d))) slot_force(s, d) = 0.0;
+            partner(j, 3 + d) = partner(j, 3 + d) + 0.0;
+          }
+          continue;
+        }
+        Vec3 displacement = load3(history, s);
+        const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
+        if (advance_history) store3(history, s, displacement);
+        store3(slot_force, s, r.force_on_i);
+        force_i = force_i + r.force_on_i;
+        torque_i = torque_i + r.torque_on_i;
+        for (int d = 0; d < 3; ++d) {  // the gather's f − F_s and t + T_j,s, in slot order
+          partner(j, d) = partner(j, d) - r.force_on_i[d];
+          partner(j, 3 + d) = partner(j, 3 + d) + r.torque_on_j[d];
+        }
+      }
+      for (int d = 0; d < 3; ++d) {
+        force(i, d) += force_i[d];
+        torque(i, d) += torque_i[d];
+      }
+    }
+    for (int j = 0; j < rows; ++j)
+      for (int d = 0; d < 3; ++d) {
+        force(j, d) += partner(j, d);
+        torque(j, d) += partner(j, 3 + d);
+      }
+  }
+}
+
 void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
+  if (assembly_in_use() == Assembly::serial) {
+    compute_serial(p, box, dt, advance_history);
+    return;
+  }
   const HertzMindlinParams params = params_;
   const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
   const SlotVectorView history = history_, slot_force = slot_force_, slot_torque_j = slot_torque_j_;

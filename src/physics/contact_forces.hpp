@@ -6,6 +6,11 @@
 //! registers and stores, per slot, what the pair does to j; a second kernel gathers those into j
 //! through a transposed index (sorted, so the summation order is fixed). Same input, same thread
 //! count, same trajectory, on every backend.
+//!
+//! With one host thread (a rank of an MPI-only run, or one core) a serial pass adds what each
+//! pair does to j straight into a per-particle partner sum, in slot order: the same additions in
+//! the same order as the gather, so the same bits, without the per-slot partner torque, the
+//! transposed gather and the second sweep over the list (Assembly::serial; automatic picks it).
 #include "core/box.hpp"
 #include "core/pair_records.hpp"
 #include "core/particles.hpp"
@@ -38,9 +43,17 @@ struct ContactRecords {
   Kokkos::View<double*, MemSpace> overlap;
 };
 
+//! How the partner's share of each pair reaches it (see above).
+enum class Assembly { automatic, gather, serial };
+
 class ContactForces {
  public:
   explicit ContactForces(const HertzMindlinParams& params) : params_(params) {}
+
+  //! automatic: serial where the execution space has one thread and host memory, else gather.
+  void set_assembly(Assembly assembly) { assembly_ = assembly; }
+  //! The path compute() takes now.
+  Assembly assembly_in_use() const;
 
   const HertzMindlinParams& params() const { return params_; }
   void set_friction(double friction) { params_.friction = friction; }
@@ -90,11 +103,14 @@ class ContactForces {
   void install_list(const neighbor::NeighborList& list, const SlotVectorView& history);
 
  private:
+  void compute_serial(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
   HertzMindlinParams params_;
   neighbor::NeighborList list_;
   SlotVectorView history_;
   SlotVectorView slot_force_;     //!< force on i of the slot's pair (the partner j gets minus it)
-  SlotVectorView slot_torque_j_;  //!< torque on the partner j
+  SlotVectorView slot_torque_j_;  //!< torque on the partner j (gather assembly)
+  Assembly assembly_ = Assembly::automatic;
+  Kokkos::View<double* [6], MemSpace> partner_sums_;  //!< serial assembly: force and torque on each j
   Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
 };
 
