@@ -2,7 +2,10 @@
 # Full-step throughput, polydem against Debian's LAMMPS on the same dense polydisperse packings
 # (issue 9). Every case: one packing, the same time step, skin, deformation and number of steps
 # in both codes, runs alternated (polydem 1 rank x T threads, polydem R ranks x 1 thread,
-# LAMMPS multi and LAMMPS bin on R ranks), REPEATS rounds; medians in the table.
+# LAMMPS multi and LAMMPS bin on R ranks; with SERIAL=1, the default, also both codes on one
+# core: polydem 1 x 1 and LAMMPS multi and bin on 1 rank), REPEATS rounds; medians in the table.
+# The one-core runs are the comparison that survives a shared machine: a 2-thread OpenMP barrier
+# or a 2-rank message waits a whole scheduler slice whenever another process holds a core.
 #
 #   perf/step_bench.sh [BUILD_DIR] [OUT_DIR]
 #
@@ -20,7 +23,7 @@
 # particle_steps_per_second; one row per run), OUT_DIR/step_split.csv (neighbor / force / comm /
 # other seconds per run, polydem and LAMMPS), the logs, and prints the table of medians.
 # Env: CASES (default "log:1.2 log:5 log:10 log:20 linear:10"), STEPS (1000), REPEATS (3),
-#      RANKS (2), THREADS (2), BASE_N (2000), RATE_I (1e-2), LMP_TIMEOUT (900 s per run).
+#      RANKS (2), THREADS (2), SERIAL (1), BASE_N (2000), RATE_I (1e-2), LMP_TIMEOUT (900 s per run).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 src=$(cd "$here/.." && pwd)
@@ -31,6 +34,7 @@ steps=${STEPS:-1000}
 repeats=${REPEATS:-3}
 ranks=${RANKS:-2}
 threads=${THREADS:-2}
+serial=${SERIAL:-1}
 base_n=${BASE_N:-2000}
 rate_i=${RATE_I:-1e-2}
 timeout_s=${LMP_TIMEOUT:-900}
@@ -115,8 +119,9 @@ DECK
     echo "polydem,$1,$psd,$ratio,$n,$2,$3,$steps,$(get seconds),$(get neighbor),$(get force),$(get comm),$(get other),$rebuilds" >> "$out/step_split.csv"
     dt=$(awk '/^done:/ {for (i = 1; i <= NF; ++i) if ($i == "dt") print $(i + 2)}' "$log")
   }
-  run_lammps() {  # variant
-    local input=$out/runs/$deck.lmp_$1.in log=$out/runs/$deck.lmp_$1.log
+  run_lammps() {  # variant ranks
+    local np=$2
+    local input=$out/runs/$deck.lmp_$1.in log=$out/runs/$deck.lmp_$1.np$np.log
     {
       echo "units si"
       echo "atom_style sphere"
@@ -142,29 +147,34 @@ DECK
       echo "thermo $steps"
       echo "run $steps"
     } > "$input"
-    if timeout "$timeout_s" "${mpi[@]}" -np "$ranks" lmp -in "$input" -log "$log" -screen none </dev/null >/dev/null 2>&1; then
+    if timeout "$timeout_s" "${mpi[@]}" -np "$np" lmp -in "$input" -log "$log" -screen none </dev/null >/dev/null 2>&1; then
       local loop atoms secs
       loop=$(grep -m1 '^Loop time' "$log")
       secs=$(echo "$loop" | awk '{print $4}')
       atoms=$(echo "$loop" | awk '{print $(NF-1)}')
       local rate_ps; rate_ps=$("$py" -c "print('%.6g' % ($atoms * $steps / $secs))")
-      echo "lammps,$1,$psd,$ratio,$n,$ranks,1,$steps,$secs,$rate_ps" >> "$out/step_bench.csv"
+      echo "lammps,$1,$psd,$ratio,$n,$np,1,$steps,$secs,$rate_ps" >> "$out/step_bench.csv"
       local row; row=$(awk '/^Pair +\|/ {p=$5} /^Neigh +\|/ {nb=$5} /^Comm +\|/ {c=$5} /^Modify +\|/ {m=$5} /^Other +\|/ {o=$5}
                              /^Output +\|/ {w=$5} /^Neighbor list builds/ {b=$5}
                              END {printf "%s,%s,%s,%s,%s", nb, p, c, m + o + w, b}' "$log")
-      echo "lammps,$1,$psd,$ratio,$n,$ranks,1,$steps,$secs,$row" >> "$out/step_split.csv"
+      echo "lammps,$1,$psd,$ratio,$n,$np,1,$steps,$secs,$row" >> "$out/step_split.csv"
     else
-      echo "lammps,$1,$psd,$ratio,$n,$ranks,1,$steps,failed,0" >> "$out/step_bench.csv"
+      echo "lammps,$1,$psd,$ratio,$n,$np,1,$steps,failed,0" >> "$out/step_bench.csv"
       echo "  LAMMPS $1 failed or timed out: $log" >&2
     fi
   }
   k=2; awk -v r="$ratio" 'BEGIN {exit !(r >= 10)}' && k=3
   echo "== $deck ($psd, ratio $ratio, N = $n, skin $skin m, axial rate $rate 1/s, $steps steps, $repeats rounds)"
   for r in $(seq 1 "$repeats"); do
+    if [ "$serial" = 1 ]; then
+      run_polydem multi 1 1 multi_1x1
+      run_lammps "multi$k" 1
+      run_lammps bin 1
+    fi
     run_polydem multi 1 "$threads" "multi_1x$threads"
     run_polydem multi "$ranks" 1 "multi_${ranks}x1"
-    run_lammps "multi$k"
-    run_lammps bin
+    run_lammps "multi$k" "$ranks"
+    run_lammps bin "$ranks"
     echo "   round $r done (dt = $dt s)"
   done
 done
@@ -174,32 +184,51 @@ import csv, statistics, sys
 rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["seconds"] != "failed"]
 split = list(csv.DictReader(open(sys.argv[2])))
 cases = sorted({(r["psd"], float(r["size_ratio"])) for r in rows}, key=lambda c: (c[0] != "log", c[1]))
-print("\nparticle-steps per second, median of the rounds (N, ranks x threads):")
-print(f"{'psd':7} {'ratio':>5} {'N':>7} | {'polydem 1xT':>12} {'polydem Rx1':>12} | {'LAMMPS multi':>12} {'LAMMPS bin':>12} | best polydem / best LAMMPS")
+print("\nparticle-steps per second, median of the rounds:")
+print(f"{'psd':7} {'ratio':>5} {'N':>7} | one core: {'polydem':>9} {'LMP multi':>9} {'LMP bin':>9} {'ratio':>6} | "
+      f"two cores: {'pd 1xT':>9} {'pd Rx1':>9} {'LMP multi':>9} {'LMP bin':>9} {'ratio':>6}")
+def fmt(x):
+    return f"{x:9.3g}" if x == x else f"{'-':>9}"
+def best(*xs):
+    xs = [x for x in xs if x == x]
+    return max(xs) if xs else float("nan")
 for psd, ratio in cases:
     sel = [r for r in rows if r["psd"] == psd and float(r["size_ratio"]) == ratio]
     def med(code, pred):
         v = [float(r["particle_steps_per_second"]) for r in sel if r["code"] == code and pred(r)]
         return statistics.median(v) if v else float("nan")
-    p1 = med("polydem", lambda r: r["ranks"] == "1")
-    p2 = med("polydem", lambda r: r["ranks"] != "1")
-    lm = med("lammps", lambda r: r["method"].startswith("multi"))
-    lb = med("lammps", lambda r: r["method"] == "bin")
-    best_p = max(x for x in (p1, p2) if x == x) if any(x == x for x in (p1, p2)) else float("nan")
-    best_l = max(x for x in (lm, lb) if x == x) if any(x == x for x in (lm, lb)) else float("nan")
-    print(f"{psd:7} {ratio:5g} {sel[0]['n']:>7} | {p1:12.3g} {p2:12.3g} | {lm:12.3g} {lb:12.3g} | {best_p / best_l:.2f}")
+    one = lambda r: r["ranks"] == "1" and r["threads"] == "1"
+    s1 = med("polydem", one)
+    l1m = med("lammps", lambda r: one(r) and r["method"].startswith("multi"))
+    l1b = med("lammps", lambda r: one(r) and r["method"] == "bin")
+    pt = med("polydem", lambda r: r["ranks"] == "1" and r["threads"] != "1")
+    pr = med("polydem", lambda r: r["ranks"] != "1")
+    lm = med("lammps", lambda r: r["ranks"] != "1" and r["method"].startswith("multi"))
+    lb = med("lammps", lambda r: r["ranks"] != "1" and r["method"] == "bin")
+    r1 = s1 / best(l1m, l1b)
+    r2 = best(pt, pr) / best(lm, lb)
+    print(f"{psd:7} {ratio:5g} {sel[0]['n']:>7} | one core: {fmt(s1)} {fmt(l1m)} {fmt(l1b)} {r1:6.2f} | "
+          f"two cores: {fmt(pt)} {fmt(pr)} {fmt(lm)} {fmt(lb)} {r2:6.2f}")
+print("(ratio: best polydem / best LAMMPS, particle-steps per second)")
 print("\ntime split, median seconds (neighbor / force / comm / other, rebuilds):")
 for psd, ratio in cases:
-    for code, method_pred, ranks_pred, label in (
-            ("polydem", lambda m: True, lambda r: r == "1", "polydem 1xT"),
-            ("polydem", lambda m: True, lambda r: r != "1", "polydem Rx1"),
-            ("lammps", lambda m: m.startswith("multi"), lambda r: True, "LAMMPS multi"),
-            ("lammps", lambda m: m == "bin", lambda r: True, "LAMMPS bin")):
+    for code, method_pred, layout, label in (
+            ("polydem", lambda m: True, ("1", "1"), "polydem 1x1"),
+            ("lammps", lambda m: m.startswith("multi"), ("1", "1"), "LAMMPS multi 1"),
+            ("lammps", lambda m: m == "bin", ("1", "1"), "LAMMPS bin 1"),
+            ("polydem", lambda m: True, ("1", "T"), "polydem 1xT"),
+            ("polydem", lambda m: True, ("R", "1"), "polydem Rx1"),
+            ("lammps", lambda m: m.startswith("multi"), ("R", "1"), "LAMMPS multi R"),
+            ("lammps", lambda m: m == "bin", ("R", "1"), "LAMMPS bin R")):
+        def fits(r):
+            rk = r["ranks"] == "1" if layout[0] == "1" else r["ranks"] != "1"
+            th = r["threads"] == "1" if layout[1] == "1" else r["threads"] != "1"
+            return rk and th
         sel = [r for r in split if r["code"] == code and r["psd"] == psd and float(r["size_ratio"]) == ratio
-               and method_pred(r["method"]) and ranks_pred(r["ranks"])]
+               and method_pred(r["method"]) and fits(r)]
         if not sel:
             continue
         m = {k: statistics.median(float(r[k] or 0) for r in sel) for k in ("seconds", "neighbor", "force", "comm", "other", "rebuilds")}
-        print(f"  {psd:7} {ratio:5g} {label:13} total {m['seconds']:8.3f}: {m['neighbor']:7.3f} / {m['force']:7.3f} / "
+        print(f"  {psd:7} {ratio:5g} {label:15} total {m['seconds']:8.3f}: {m['neighbor']:7.3f} / {m['force']:7.3f} / "
               f"{m['comm']:7.3f} / {m['other']:7.3f}, {m['rebuilds']:.0f} rebuilds")
 PY
