@@ -69,6 +69,27 @@ double triad_bandwidth(int n) {
 
 //! The benchmark's packing: a seeded random non-touching cloud (log-linear PSD, or mono at ratio
 //! 1; d_max = 1 mm, solid fraction 0.15) compressed affinely to `phi`, with small random velocities.
+//! The benchmark's list: particles sorted for locality, then the multi-level list at `skin`
+//! (`levels`: the size levels it chose).
+neighbor::NeighborList sorted_list(Particles& particles, const PeriodicBox& box, double skin, int* levels = nullptr) {
+  auto search = neighbor::make_neighbor_search("multi", 0);
+  const auto order = search->locality_order(particles, box, skin);
+  permute(particles, order);
+  neighbor::NeighborList list;
+  search->build(particles, box, skin, list);
+  if (levels) *levels = search->stats().levels;
+  return list;
+}
+
+const physics::ElasticMaterial bench_material{29e9, 0.2};  //!< the paper's glass beads
+
+//! Hertz–Mindlin forces of the paper's material (e 0.5, μ 0.3, no tangential damping) over `list`.
+physics::ContactForces bench_forces(const neighbor::NeighborList& list) {
+  physics::ContactForces forces(physics::make_hertz_mindlin_params(bench_material, 0.5, 0.0, 0.3));
+  forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+  return forces;
+}
+
 app::GeneratedSample dense_cloud(double n, double ratio, double phi) {
   app::SampleConfig s;
   s.psd = ratio > 1.0 ? "log-linear" : "mono";
@@ -152,20 +173,15 @@ int dump_forces(const std::string& path, const std::string& config, double n, do
   Particles particles;
   particles.copy_from_host(g.particles);
   const double skin = 0.1e-3 / ratio;
-  auto search = neighbor::make_neighbor_search("multi", 0);
-  const auto order = search->locality_order(particles, g.box, skin);
-  permute(particles, order);
-  neighbor::NeighborList list;
-  search->build(particles, g.box, skin, list);
-  const physics::ElasticMaterial material{29e9, 0.2};
-  physics::ContactForces forces(physics::make_hertz_mindlin_params(material, 0.5, 0.0, 0.3));
-  forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+  int levels = 0;
+  const neighbor::NeighborList list = sorted_list(particles, g.box, skin, &levels);
+  physics::ContactForces forces = bench_forces(list);
   double m_min = 1e300, r_max = 0.0;
   for (std::size_t i = 0; i < g.particles.size(); ++i) {
     m_min = std::min(m_min, g.particles.mass[i]);
     r_max = std::max(r_max, g.particles.radius[i]);
   }
-  const double dt = physics::automatic_timestep(material, m_min, r_max);
+  const double dt = physics::automatic_timestep(bench_material, m_min, r_max);
   for (int pass = 0; pass < 2; ++pass) {
     particles.zero_forces();
     forces.compute(particles, g.box, dt, true);
@@ -195,7 +211,7 @@ int dump_forces(const std::string& path, const std::string& config, double n, do
   }
   std::fprintf(f, "# polydem force dump 1\n# backend %s concurrency %d\n", ExecSpace::name(), ExecSpace::concurrency());
   std::fprintf(f, "# n %zu ratio %.17g phi %.17g skin %.17g dt %.17g levels %d\n", h.size(), ratio, phi, skin, dt,
-               search->stats().levels);
+               levels);
   std::fprintf(f, "# box %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", g.box.lo[0], g.box.lo[1],
                g.box.lo[2], g.box.length[0], g.box.length[1], g.box.length[2], g.box.strain_rate[0],
                g.box.strain_rate[1], g.box.strain_rate[2]);
@@ -218,7 +234,7 @@ int dump_forces(const std::string& path, const std::string& config, double n, do
   for (const auto& p : pairs) std::fprintf(f, "%lld %lld\n", static_cast<long long>(p.first), static_cast<long long>(p.second));
   const bool ok = std::fclose(f) == 0;
   std::printf("force_bench --dump %s: %s, %d threads, n = %zu, ratio %g, %d levels, %zu pairs, %d contacts, dt = %.6e s%s%s\n",
-              path.c_str(), ExecSpace::name(), ExecSpace::concurrency(), h.size(), ratio, search->stats().levels,
+              path.c_str(), ExecSpace::name(), ExecSpace::concurrency(), h.size(), ratio, levels,
               pairs.size(), check.contacts, dt, config.empty() ? "" : "; state read from ", config.c_str());
   return ok ? 0 : 1;
 }
@@ -274,14 +290,8 @@ int main(int argc, char** argv) {
         Particles particles;
         particles.copy_from_host(g.particles);
         const double skin = 0.1e-3 / ratio;
-        auto search = neighbor::make_neighbor_search("multi", 0);
-        const auto order = search->locality_order(particles, g.box, skin);
-        permute(particles, order);
-        neighbor::NeighborList list;
-        search->build(particles, g.box, skin, list);
-        physics::ContactForces forces(physics::make_hertz_mindlin_params(physics::ElasticMaterial{29e9, 0.2}, 0.5,
-                                                                         0.0, 0.3));
-        forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+        const neighbor::NeighborList list = sorted_list(particles, g.box, skin);
+        physics::ContactForces forces = bench_forces(list);
         const physics::ContactCheck check = forces.check(particles, g.box);
 
         std::vector<double> times, cpu_times;
