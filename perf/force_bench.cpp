@@ -99,10 +99,7 @@ app::GeneratedSample dense_cloud(double n, double ratio, double phi) {
   s.seed = 1;
   s.solid_fraction = 0.15;
   app::GeneratedSample g = app::generate_random_cloud(s, 2650.0);
-  const double scale = std::cbrt(s.solid_fraction / phi);
-  for (auto& x : g.particles.position)
-    for (int d = 0; d < 3; ++d) x[d] *= scale;
-  for (int d = 0; d < 3; ++d) g.box.length[d] *= scale;
+  app::compress_affinely(g, s.solid_fraction, phi);
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n01(0.0, 1.0);
   for (auto& v : g.particles.velocity) v = Vec3{{1e-3 * n01(rng), 1e-3 * n01(rng), 1e-3 * n01(rng)}};

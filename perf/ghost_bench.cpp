@@ -241,10 +241,7 @@ app::GeneratedSample dense_packing(double ratio, long long count, double phi, do
   } else {
     g = rsa_cloud(app::sample_diameters("log-linear", ratio, kDMax, count, seed), cloud_phi, seed);
   }
-  const double scale = std::cbrt(cloud_phi / phi);
-  for (auto& x : g.particles.position)
-    for (int d = 0; d < 3; ++d) x[d] *= scale;
-  for (int d = 0; d < 3; ++d) g.box.length[d] *= scale;
+  app::compress_affinely(g, cloud_phi, phi);
   return g;
 }
 

@@ -20,10 +20,7 @@ inline app::GeneratedSample dense_packing(const std::string& psd, double size_ra
   s.seed = seed;
   s.solid_fraction = 0.15;
   app::GeneratedSample g = app::generate_random_cloud(s, 2650.0);
-  const double scale = std::cbrt(s.solid_fraction / solid_fraction);
-  for (auto& x : g.particles.position)
-    for (int d = 0; d < 3; ++d) x[d] *= scale;
-  for (int d = 0; d < 3; ++d) g.box.length[d] *= scale;
+  app::compress_affinely(g, s.solid_fraction, solid_fraction);
   return g;
 }
 

@@ -73,16 +73,13 @@ Packing make_packing() {
   cfg.seed = 20260113;
   cfg.solid_fraction = cloud_fraction;
   GeneratedSample sample = generate_random_cloud(cfg, density);
+  compress_affinely(sample, cloud_fraction, packed_fraction);
   Packing p;
   p.box = sample.box;
   p.particles = sample.particles;
   HostParticles& h = p.particles;
   const int n = static_cast<int>(h.size());
 
-  const double shrink = std::cbrt(cloud_fraction / packed_fraction);
-  for (int d = 0; d < 3; ++d) p.box.length[d] *= shrink;
-  for (auto& x : h.position)
-    for (int d = 0; d < 3; ++d) x[d] = p.box.lo[d] + (x[d] - p.box.lo[d]) * shrink;
 
   const double d_min = *std::min_element(h.radius.begin(), h.radius.end()) * 2.0;
   p.d_min = d_min;

@@ -188,4 +188,12 @@ GeneratedSample generate_random_cloud(const SampleConfig& s, double density) {
   return out;
 }
 
+void compress_affinely(GeneratedSample& sample, double from, double to) {
+  const double scale = std::cbrt(from / to);
+  PeriodicBox& box = sample.box;
+  for (auto& x : sample.particles.position)
+    for (int d = 0; d < 3; ++d) x[d] = box.lo[d] + (x[d] - box.lo[d]) * scale;
+  for (int d = 0; d < 3; ++d) box.length[d] *= scale;
+}
+
 }  // namespace polydem::app

@@ -48,4 +48,8 @@ struct GeneratedSample {
 //! Largest first, random sequential addition with a cell grid; throws if it cannot place one.
 GeneratedSample generate_random_cloud(const SampleConfig& sample, double density);
 
+//! Shrinks the box and every position affinely about box.lo, from solid fraction `from` to `to`
+//! (overlaps allowed): a dense packing for benchmarks and tests without a compression run.
+void compress_affinely(GeneratedSample& sample, double from, double to);
+
 }  // namespace polydem::app
