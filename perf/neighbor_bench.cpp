@@ -12,6 +12,9 @@
 // there and the table says so in the phi column. --read-data DIR reads the packings that an earlier
 // --write-data DIR wrote (same --n, ratios and psd; the files keep every digit), which skips the
 // generation (two minutes at ratio 100).
+// Methods: bin, multiN (N levels), auto (automatic level count); a suffix sK (multi2s1, auto s2,
+// multi1s2) fixes the subdivision (LevelSpec::subdivision: 1 = full-size cells, 2 = sub-cells
+// wherever the grid allows; default automatic).
 // Threads: OMP_NUM_THREADS. The table's "cpu (s)" column is the process CPU time per build (median):
 // with one thread on a loaded machine it measures the work better than the wall time "build (s)".
 #include <Kokkos_Core.hpp>
@@ -21,6 +24,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <iostream>
@@ -156,6 +160,7 @@ struct Row {
   std::size_t memory;
   double phi;
   long long cells;  //!< stencil cells scanned (table only)
+  long long rows;   //!< stencil rows scanned (table only)
 };
 
 //! CPU time of the whole process: on a loaded machine, with one thread, a better measure of the
@@ -176,9 +181,15 @@ Row run(const std::string& method, const Packing& pack, const Particles& particl
         double ratio, const Options& o) {
   neighbor::LevelSpec spec;
   std::string kind = "multi";
-  if (method == "bin") kind = "bin";
-  else if (method == "auto") spec.count = 0;
-  else if (method.rfind("multi", 0) == 0) spec.count = std::stoi(method.substr(5));
+  std::string base = method;
+  const std::size_t s_at = method.find('s', 1);
+  if (method != "bin" && s_at != std::string::npos) {
+    spec.subdivision = std::stoi(method.substr(s_at + 1));
+    base = method.substr(0, s_at);
+  }
+  if (base == "bin") kind = "bin";
+  else if (base == "auto") spec.count = 0;
+  else if (base.rfind("multi", 0) == 0) spec.count = std::stoi(base.substr(5));
   else throw std::runtime_error("unknown method " + method);
   auto search = neighbor::make_neighbor_search(kind, spec);
   const double skin = o.skin_fraction * pack.d_min;
@@ -208,14 +219,14 @@ Row run(const std::string& method, const Packing& pack, const Particles& particl
     for (std::size_t i = 0; i < partners.extent(0); ++i) mix(partners(i));
     std::fprintf(stderr, "# list %s ratio %g: hash %016llx\n", method.c_str(), ratio, hash);
   }
-  if (method == "auto") {
+  if (base == "auto" || std::getenv("NB_LEVELS")) {
     std::ostringstream levels;
     search->print_levels(levels);
     std::cout << levels.str();
   }
   const auto& s = search->stats();
-  return Row{method == "auto" ? "multi-auto" : kind, s.levels, psd, ratio, static_cast<long long>(particles.size()),
-             median(times), median(cpu_times), s.candidates, s.pairs, s.memory_bytes, pack.phi, s.cells};
+  return Row{base == "auto" ? "multi-auto" + method.substr(base.size()) : method, s.levels, psd, ratio, static_cast<long long>(particles.size()),
+             median(times), median(cpu_times), s.candidates, s.pairs, s.memory_bytes, pack.phi, s.cells, s.rows};
 }
 
 }  // namespace
@@ -232,8 +243,9 @@ int main(int argc, char** argv) {
       if (!csv) throw std::runtime_error("cannot write " + o.csv);
       csv << "method,levels,psd,size_ratio,n,build_seconds,candidates,pairs,memory_bytes\n";
     }
-    std::printf("%-10s %6s %-6s %6s %8s %6s %12s %12s %14s %11s %12s %12s %9s\n", "method", "levels", "psd",
-                "ratio", "n", "phi", "build (s)", "cpu (s)", "candidates", "cells", "pairs", "memory (MB)", "us/part");
+    std::printf("%-12s %6s %-6s %6s %8s %6s %12s %12s %14s %11s %11s %12s %12s %9s\n", "method", "levels", "psd",
+                "ratio", "n", "phi", "build (s)", "cpu (s)", "candidates", "cells", "rows", "pairs", "memory (MB)",
+                "us/part");
     for (const auto& psd : o.psds) {
       for (double ratio : o.ratios) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -253,9 +265,9 @@ int main(int argc, char** argv) {
         particles.copy_from_host(pack.particles);
         for (const auto& method : o.methods) {
           const Row r = run(method, pack, particles, psd, ratio, o);
-          std::printf("%-10s %6d %-6s %6g %8lld %6.3f %12.5f %12.5f %14lld %11lld %12lld %12.2f %9.3f\n",
+          std::printf("%-12s %6d %-6s %6g %8lld %6.3f %12.5f %12.5f %14lld %11lld %11lld %12lld %12.2f %9.3f\n",
                       r.method.c_str(), r.levels, r.psd.c_str(), r.ratio, r.n, r.phi, r.seconds, r.cpu_seconds,
-                      r.candidates, r.cells, r.pairs,
+                      r.candidates, r.cells, r.rows, r.pairs,
                       r.memory / 1e6, 1e6 * r.seconds / r.n);
           std::fflush(stdout);
           if (csv) {

@@ -153,6 +153,17 @@ void expect_all_searches_match(const Config& cfg, const Particles& particles, co
   explicit_bounds.upper_diameters = {d_min * 1.5, std::sqrt(d_min * d_max)};
   expect_search_matches(*make_neighbor_search("multi", explicit_bounds), particles, cfg, expected,
                         what + " multi explicit boundaries");
+  // Sub-cells (half-size cells, stencil two cells deep) wherever the grid allows them, and
+  // full-size cells everywhere, whatever the automatic choice would take.
+  for (int subdivision : {1, 2})
+    for (int levels : {1, 3}) {
+      LevelSpec spec;
+      spec.count = levels;
+      spec.subdivision = subdivision;
+      expect_search_matches(*make_neighbor_search("multi", spec), particles, cfg, expected,
+                            what + " multi " + std::to_string(levels) + " levels subdivision " +
+                                std::to_string(subdivision));
+    }
 }
 
 class NeighborSearchCase : public ::testing::TestWithParam<Case> {};
@@ -200,6 +211,33 @@ TEST(NeighborSearch, LargeSkinAndFewCellsAlongEverySide) {
   expect_all_searches_match(cfg, particles, "large skin, small box");
 }
 
+TEST(NeighborSearch, SubCellsWhereRequestedAndNeverForBin) {
+  // Dense, size ratio 10, one level: the grid is crowded (many particles per full-size cell), so
+  // the automatic choice and subdivision 2 take half-size cells; "bin" keeps cells no smaller
+  // than the largest cut-off. All return the brute-force pair set (expect_all_searches_match).
+  const Config cfg = make_config({"log-linear", 10.0, true}, 4000, 12);
+  Particles particles;
+  particles.copy_from_host(cfg.host);
+  const PairSet expected = oracle_pairs(cfg, cfg.skin);
+  for (int subdivision : {0, 1, 2}) {
+    LevelSpec spec;
+    spec.count = 1;
+    spec.subdivision = subdivision;
+    MultiLevelSearch search(spec, "multi");
+    expect_search_matches(search, particles, cfg, expected, "subdivision " + std::to_string(subdivision));
+    const auto levels = search.level_summaries();
+    ASSERT_EQ(levels.size(), 1u);
+    EXPECT_EQ(levels[0].subdivision, subdivision == 1 ? 1 : 2) << subdivision;
+    EXPECT_GE(levels[0].cell_length[0] * levels[0].subdivision, levels[0].upper_size * (1.0 - 1e-12));
+  }
+  auto searched = make_neighbor_search("bin");
+  NeighborList list;
+  searched->build(particles, cfg.box, cfg.skin, list);
+  std::ostringstream table;
+  searched->print_levels(table);
+  EXPECT_NE(table.str().find(" 1\n"), std::string::npos) << table.str();
+}
+
 TEST(NeighborSearch, LevelsAreLogSpacedAndReported) {
   const Config cfg = make_config({"log-linear", 100.0, true}, 3000, 4);
   Particles particles;
@@ -225,6 +263,7 @@ TEST(NeighborSearch, LevelsAreLogSpacedAndReported) {
   const auto largest = std::max_element(r.begin(), r.end()) - r.begin();
   EXPECT_EQ(level(smallest), 0);
   EXPECT_EQ(level(largest), 2);
+  for (const auto& row : levels) EXPECT_TRUE(row.subdivision == 1 || row.subdivision == 2);
   std::ostringstream table;
   search.print_levels(table);
   EXPECT_NE(table.str().find("hashed"), std::string::npos) << table.str();  // the fines' grid

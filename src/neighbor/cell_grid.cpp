@@ -79,16 +79,18 @@ int cells_along(double length, double size) {
 }  // namespace
 
 std::size_t CellBins::memory_bytes() const {
-  return bytes_of(bucket_start) + bytes_of(slot_particle) + bytes_of(slot_key) + bytes_of(slot_level) +
+  return bytes_of(bucket_start) + bytes_of(bucket_radius) + bytes_of(slot_particle) + bytes_of(slot_key) + bytes_of(slot_level) +
          bytes_of(slot_position) + bytes_of(slot_radius) + bytes_of(particle_level) +
          bytes_of(particle_key) + bytes_of(particle_bucket);
 }
 
 void bin_particles(const Particles& particles, const PeriodicBox& box, double skin,
-                   const SizeLevels& levels, LevelGrids& grids, CellBins& bins) {
+                   const SizeLevels& levels, const int subdivision, LevelGrids& grids, CellBins& bins) {
   const int n = particles.with_ghosts();
   if (levels.count() < 1 || levels.count() > kMaxLevels)
     throw std::invalid_argument("neighbor: level count out of range");
+  if (subdivision < 0 || subdivision > kMaxSubdivision)
+    throw std::invalid_argument("neighbor: subdivision must be 0 (automatic), 1 or 2");
   ensure_extent(bins.particle_level, n, "neighbor::particle_level");
   ensure_extent(bins.particle_key, n, "neighbor::particle_key");
   ensure_extent(bins.particle_bucket, n, "neighbor::particle_bucket");
@@ -123,11 +125,33 @@ void bin_particles(const Particles& particles, const PeriodicBox& box, double sk
     long long total_cells = 1;
     for (int d = 0; d < 3; ++d) {
       g.cells[d] = cells_along(box.length[d], size);
-      g.cell_length[d] = box.length[d] / g.cells[d];
-      g.inverse_cell_length[d] = g.cells[d] / box.length[d];
       total_cells *= g.cells[d];
     }
-    g.dense = total_cells <= kDenseCellsPerParticle * g.particles + 1024 ? 1 : 0;
+    g.sub = 1;
+    if (subdivision != 1) {
+      // Sub-cells where the grid has 2 sub + 1 distinct offsets per side, stays dense, and (if
+      // automatic) the level has particles enough per full-size cell.
+      int sub_cells[3];
+      long long total_sub = 1;
+      bool fits = true;
+      for (int d = 0; d < 3; ++d) {
+        sub_cells[d] = cells_along(box.length[d], size / kMaxSubdivision);
+        fits = fits && sub_cells[d] >= 2 * kMaxSubdivision + 1;
+        total_sub *= sub_cells[d];
+      }
+      const bool wanted = subdivision == kMaxSubdivision ||
+                          static_cast<double>(g.particles) >= kSubCellMinParticlesPerCell * static_cast<double>(total_cells);
+      if (fits && wanted && total_sub <= kDenseSubCellsPerParticle * g.particles + 1024) {
+        g.sub = kMaxSubdivision;
+        for (int d = 0; d < 3; ++d) g.cells[d] = sub_cells[d];
+        total_cells = total_sub;
+      }
+    }
+    for (int d = 0; d < 3; ++d) {
+      g.cell_length[d] = box.length[d] / g.cells[d];
+      g.inverse_cell_length[d] = g.cells[d] / box.length[d];
+    }
+    g.dense = (g.sub > 1 || total_cells <= kDenseCellsPerParticle * g.particles + 1024) ? 1 : 0;
     g.buckets = g.dense ? total_cells : next_power_of_two(2LL * g.particles);
     offset += g.buckets;
   }
@@ -173,10 +197,18 @@ void bin_particles(const Particles& particles, const PeriodicBox& box, double sk
 
   // 5. Order each bucket by (cell key, particle index): buckets hold a few particles, so an
   //    insertion sort per bucket is cheap and makes the slot order independent of the atomics.
+  //    And the bucket's largest radius, rounded up (float keeps it at 4 bytes per bucket).
+  ensure_extent(bins.bucket_radius, buckets, "neighbor::bucket_radius");
+  const auto bucket_radius = bins.bucket_radius;
+  const ScalarView radius = particles.radius;
   Kokkos::parallel_for(
       "neighbor::bucket_order", Kokkos::RangePolicy<ExecSpace>(0, static_cast<int>(buckets)),
       KOKKOS_LAMBDA(const int bucket) {
         const int first = start(bucket), last = start(bucket + 1);
+        double largest = -1.0;
+        for (int m = first; m < last; ++m) largest = math::fmax(largest, radius(slot_particle(m)));
+        // float(r (1 + 1e-6)) >= r: the relative rounding error of a float is under 6e-8.
+        bucket_radius(bucket) = static_cast<float>(largest > 0.0 ? largest * (1.0 + 1.0e-6) : largest);
         for (int m = first + 1; m < last; ++m) {
           const int p = slot_particle(m);
           const long long key = particle_key(p);
@@ -195,7 +227,6 @@ void bin_particles(const Particles& particles, const PeriodicBox& box, double sk
   const auto slot_level = bins.slot_level;
   const auto slot_position = bins.slot_position;
   const auto slot_radius = bins.slot_radius;
-  const ScalarView radius = particles.radius;
   Kokkos::parallel_for(
       "neighbor::slot_gather", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int k) {
         const int i = slot_particle(k);
@@ -219,6 +250,7 @@ std::vector<LevelSummary> summarize(const SizeLevels& levels, const LevelGrids& 
     }
     s.dense = g.dense != 0;
     s.buckets = g.buckets;
+    s.subdivision = g.sub;
     rows.push_back(s);
   }
   return rows;

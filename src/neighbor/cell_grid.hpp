@@ -3,7 +3,9 @@
 //!
 //! Every level has a regular grid over the region searched (today the periodic box; with MPI it
 //! will be a rank's sub-domain plus its ghost layer, which is why the geometry is stored apart
-//! from the box). Its cells are at least the level's largest interaction size.
+//! from the box). Its cells are at least the level's largest interaction size divided by the
+//! level's subdivision (1, or 2 for sub-cells: half-size cells and a stencil two cells deep,
+//! which scans about half the volume of the 3 x 3 x 3 stencil of full cells).
 //!
 //! Binning is one parallel counting sort over all levels at once into "buckets":
 //!  - dense level: its full cell array is small (at most kDenseCellsPerParticle cells per
@@ -27,6 +29,14 @@ namespace polydem::neighbor {
 
 //! Dense cell arrays are used while they have at most this many cells per particle of the level.
 constexpr long long kDenseCellsPerParticle = 4;
+//! Most cells per interaction size (offsets -kMaxSubdivision .. kMaxSubdivision in the stencil).
+constexpr int kMaxSubdivision = 2;
+//! A level gets sub-cells (subdivision 2, automatic choice) when it holds at least this many
+//! particles per full-size cell: sparser levels have few candidates per cell to save, and the
+//! sub-cells' extra stencil rows would cost more than they save.
+constexpr double kSubCellMinParticlesPerCell = 8.0;
+//! Sub-cell grids stay dense: at most this many sub-cells per particle of the level.
+constexpr long long kDenseSubCellsPerParticle = 8;
 
 //! Geometry and bucket range of one level's grid: plain data, passed to kernels by value.
 struct GridGeometry {
@@ -37,6 +47,7 @@ struct GridGeometry {
   double max_radius = 0.0;      //!< largest radius at this level (for the per-level reach)
   int particles = 0;
   int dense = 1;                //!< 1: bucket = cell; 0: hashed occupied cells
+  int sub = 1;                  //!< cells per interaction size: the stencil reaches sub cells each way
   long long bucket_offset = 0;  //!< first bucket of this level in the global bucket array
   long long buckets = 0;        //!< dense: cell count; hashed: table size (a power of two)
 
@@ -66,6 +77,10 @@ struct LevelGrids {
 //! of the sort, kept between builds to avoid reallocating.
 struct CellBins {
   Kokkos::View<int*, MemSpace> bucket_start;  //!< total_buckets + 1: slots of bucket b
+  //! Largest radius in bucket b, rounded up to a float (-1 when empty): a probe skips a cell
+  //! farther than r_i + bucket_radius + skin, which for the coarse levels of a wide PSD (most
+  //! particles near the level's lower bound) is well inside the level's reach r_i + R_L + skin.
+  Kokkos::View<float*, MemSpace> bucket_radius;
   Kokkos::View<int*, MemSpace> slot_particle;  //!< particle index held by slot k
   Kokkos::View<long long*, MemSpace> slot_key; //!< cell key of slot k in its level's grid
   Kokkos::View<int*, MemSpace> slot_level;
@@ -80,9 +95,10 @@ struct CellBins {
 };
 
 //! Assigns levels, lays out each level's grid over `box` (cells no smaller than the level's
-//! largest 2 r + skin) and bins the particles. Levels with no particle keep an empty grid.
+//! largest 2 r + skin over its subdivision) and bins the particles. Levels with no particle keep
+//! an empty grid. subdivision: as LevelSpec::subdivision (0 automatic, 1 or 2).
 void bin_particles(const Particles& particles, const PeriodicBox& box, double skin,
-                   const SizeLevels& levels, LevelGrids& grids, CellBins& bins);
+                   const SizeLevels& levels, int subdivision, LevelGrids& grids, CellBins& bins);
 
 //! One row per level for reports.
 std::vector<LevelSummary> summarize(const SizeLevels& levels, const LevelGrids& grids);

@@ -18,15 +18,17 @@ namespace {
 //! its row of the cache, so that the fill pass copies them instead of walking the stencils again.
 struct CountVisitor {
   Kokkos::View<int**, MemSpace> cache;
-  int row;
+  int slot;  //!< the row's slot (its row of the cache)
   int capacity;
   long long candidates = 0;
   long long cells = 0;
+  long long rows = 0;
   int pairs = 0;
-  KOKKOS_INLINE_FUNCTION void cell() { ++cells; }
+  KOKKOS_INLINE_FUNCTION void row() { ++rows; }
+  KOKKOS_INLINE_FUNCTION void cells_within(int n) { cells += n; }
   KOKKOS_INLINE_FUNCTION void candidate() { ++candidates; }
   KOKKOS_INLINE_FUNCTION void pair(int j) {
-    if (pairs < capacity) cache(row, pairs) = j;
+    if (pairs < capacity) cache(slot, pairs) = j;
     ++pairs;
   }
 };
@@ -34,17 +36,18 @@ struct CountVisitor {
 struct FillVisitor {
   Kokkos::View<int*, MemSpace> neighbors;
   int next;
-  KOKKOS_INLINE_FUNCTION void cell() {}
+  KOKKOS_INLINE_FUNCTION void row() {}
+  KOKKOS_INLINE_FUNCTION void cells_within(int) {}
   KOKKOS_INLINE_FUNCTION void candidate() {}
   KOKKOS_INLINE_FUNCTION void pair(int j) { neighbors(next++) = j; }
 };
 
-//! The count pass as a functor: an array reduction of {candidates, cells scanned} (the same
+//! The count pass as a functor: an array reduction of {candidates, cells, rows scanned} (the same
 //! code on Kokkos 3.x and 4.x), with pairs per row into `offsets` and the cache.
 struct CountPass {
   using value_type = long long[];
   using size_type = int;
-  int value_count = 2;
+  int value_count = 3;
   PairTraversal traversal;
   Kokkos::View<int*, MemSpace> offsets, slot_particle;
   Kokkos::View<int**, MemSpace> cache;
@@ -56,16 +59,15 @@ struct CountPass {
     offsets(slot_particle(k)) = visit.pairs;
     sums[0] += visit.candidates;
     sums[1] += visit.cells;
+    sums[2] += visit.rows;
   }
-  KOKKOS_INLINE_FUNCTION void init(long long* sums) const { sums[0] = sums[1] = 0; }
+  KOKKOS_INLINE_FUNCTION void init(long long* sums) const { sums[0] = sums[1] = sums[2] = 0; }
   KOKKOS_INLINE_FUNCTION void join(long long* a, const long long* b) const {
-    a[0] += b[0];
-    a[1] += b[1];
+    for (int v = 0; v < 3; ++v) a[v] += b[v];
   }
   // Kokkos 3.x joins through volatile pointers (4.x through the overload above).
   KOKKOS_INLINE_FUNCTION void join(volatile long long* a, const volatile long long* b) const {
-    a[0] += b[0];
-    a[1] += b[1];
+    for (int v = 0; v < 3; ++v) a[v] += b[v];
   }
 };
 
@@ -93,16 +95,17 @@ SizeLevels MultiLevelSearch::levels_for(const Particles& particles, double skin,
 // Chooses the level count on the configuration at hand by a deterministic cost model rather
 // than by timing builds: a timed choice can differ between two runs of the same input, and with
 // it the list order, the force summation order and so the trajectory. Cost of a count =
-// candidate pairs examined + kCellCost candidate-equivalents per stencil cell scanned (each
-// level adds a stencil walk in a coarser grid for every finer particle). kCellCost was fitted
-// on the log-diameter packings of perf/neighbor_bench, N = 1e5, one thread (2026-12-13): about
-// 2 ns per candidate, and the measured fastest count (1 level at ratio 1.2, 2 at 10, 4 at 100)
-// needs 3.8 < kCellCost < 5.2. The best count depends on the size distribution (the paper found
-// 2 to 3 for continuous PSDs; samples with many fines gain from more). Counts go from the most
-// levels down, stopping once the cost is more than twice the best.
+// candidate pairs examined + kRowCost candidate-equivalents per stencil row scanned (each
+// level adds a stencil walk in a coarser grid for every finer particle; a row is walked as one
+// or two slot ranges, so its cost hardly depends on its cells). kRowCost was fitted on the
+// log-diameter packings of perf/neighbor_bench, N = 1e5, one thread (2026-12-14, row-range
+// traversal with per-cell radius pruning): the measured fastest count (1 level at ratio 1.2 and
+// 10, 3 at 100) needs 17 < kRowCost < 46. The best count depends on the size distribution (the
+// paper found 2 to 3 for continuous PSDs; samples with many fines gain from more). Counts go from
+// the most levels down, stopping once the cost is more than twice the best.
 void MultiLevelSearch::choose_level_count(const Particles& particles, const PeriodicBox& box, double skin,
                                           NeighborList& list) {
-  constexpr double kCellCost = 4.5;
+  constexpr double kRowCost = kAutomaticRowCost;
   const auto [r_min, r_max] = radius_range(particles);
   const double ratio = (2.0 * r_max + skin) / (2.0 * r_min + skin);
   // One more level per doubling of the size range, at most kAutoMaxLevels.
@@ -111,7 +114,7 @@ void MultiLevelSearch::choose_level_count(const Particles& particles, const Peri
   double best = std::numeric_limits<double>::max();
   for (int count = candidates; count >= 1; --count) {
     build_with(levels_for(particles, skin, count), particles, box, skin, list);
-    const double cost = static_cast<double>(stats_.candidates) + kCellCost * static_cast<double>(stats_.cells);
+    const double cost = static_cast<double>(stats_.candidates) + kRowCost * static_cast<double>(stats_.rows);
     auto_costs_[static_cast<std::size_t>(count - 1)] = cost;
     if (cost < best) {
       best = cost;
@@ -128,7 +131,7 @@ Kokkos::View<int*, MemSpace> MultiLevelSearch::locality_order(const Particles& p
   const int count = spec_.count > 0 ? spec_.count : (auto_count_ > 0 ? auto_count_ : 1);
   // Before the automatic choice has run, order by a single level: still cell-local.
   levels_ = levels_for(particles, skin, count);
-  bin_particles(particles, box, skin, levels_, grids_, bins_);
+  bin_particles(particles, box, skin, levels_, spec_.subdivision, grids_, bins_);
   Kokkos::View<int*, MemSpace> order(Kokkos::ViewAllocateWithoutInitializing("neighbor::order"),
                                      particles.size());
   Kokkos::deep_copy(order, bins_.slot_particle);
@@ -160,7 +163,7 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
                                   double skin, NeighborList& list) {
   const int n = particles.with_ghosts();  // rows: owned particles and ghosts
   levels_ = levels;
-  bin_particles(particles, box, skin, levels_, grids_, bins_);
+  bin_particles(particles, box, skin, levels_, spec_.subdivision, grids_, bins_);
   make_stencils(grids_, stencils_);
   const PairTraversal traversal(grids_, stencils_, bins_, box, skin, particles);
 
@@ -176,9 +179,9 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
   const auto slot_particle = bins_.slot_particle;
   const auto cache = row_cache_;
   const int capacity = cache_capacity_;
-  long long sums[2] = {0, 0};
+  long long sums[3] = {0, 0, 0};
   Kokkos::parallel_reduce("neighbor::count_pairs", Kokkos::RangePolicy<ExecSpace>(0, n),
-                          CountPass{2, traversal, offsets, slot_particle, cache, capacity}, sums);
+                          CountPass{3, traversal, offsets, slot_particle, cache, capacity}, sums);
   const long long candidates = sums[0];
   const int pairs = counts_to_offsets(offsets);
 
@@ -203,6 +206,7 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
 
   stats_.candidates = candidates;
   stats_.cells = sums[1];
+  stats_.rows = sums[2];
   stats_.pairs = pairs;
   stats_.levels = levels_.count();
   stats_.memory_bytes = bins_.memory_bytes() + row_cache_.span() * sizeof(int) +
@@ -215,7 +219,7 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
 void MultiLevelSearch::print_levels(std::ostream& out) const {
   out << "neighbor search '" << method_ << "': " << levels_.count() << " level(s)";
   if (!auto_costs_.empty()) {
-    out << ", chosen automatically by cost (candidates + 4.5 x cells scanned)";
+    out << ", chosen automatically by cost (candidates + " << kAutomaticRowCost << " x rows scanned)";
     char cell[64];
     for (std::size_t c = 0; c < auto_costs_.size(); ++c) {
       if (auto_costs_[c] == 0.0) continue;  // not tried: the descent stopped above it

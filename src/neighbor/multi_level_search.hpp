@@ -29,6 +29,8 @@ class MultiLevelSearch final : public NeighborSearch {
 
   //! Most level counts the automatic choice tries.
   static constexpr int kAutoMaxLevels = 6;
+  //! Cost of one stencil row in candidate-equivalents, for the automatic choice.
+  static constexpr double kAutomaticRowCost = 25.0;
   //! Model cost of each candidate count 1, 2, ... once the automatic choice has run (0 for
   //! counts it did not need to try).
   const std::vector<double>& automatic_costs() const { return auto_costs_; }

@@ -13,6 +13,7 @@ std::unique_ptr<NeighborSearch> make_neighbor_search(const std::string& method, 
   if (method == "bin") {
     LevelSpec single;
     single.count = 1;
+    single.subdivision = 1;  // the standard link-cell: cells no smaller than the largest cut-off
     return std::make_unique<MultiLevelSearch>(single, "bin");
   }
   if (method == "brute") return std::make_unique<BruteForceSearch>();

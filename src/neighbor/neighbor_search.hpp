@@ -31,6 +31,7 @@ struct NeighborStats {
   int levels = 1;                //!< size levels used
   double build_seconds = 0.0;    //!< wall time of the last build (fenced)
   long long cells = 0;           //!< stencil cells scanned (multi and bin; 0 for brute)
+  long long rows = 0;            //!< stencil rows scanned (multi and bin; 0 for brute)
 };
 
 class NeighborSearch {

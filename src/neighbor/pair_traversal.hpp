@@ -9,11 +9,14 @@
 //! particle j in the remaining cells is a candidate; it becomes a pair when
 //! |minimum_image(x_i − x_j)| < r_i + r_j + skin.
 //!
-//! The stencil is walked as nested z, y, x loops in the order of the cells' (z, y, x) offsets:
-//! a plane or row of cells whose gap alone is beyond the reach is skipped at once, and in a dense
-//! grid the cells of one row that are neighbours in memory (consecutive x, same periodic image)
-//! are scanned as one contiguous range of slots. The candidates, and their order, are those of a
-//! cell-by-cell walk of the stencil.
+//! The stencil is walked as z planes and y rows in the order of the cells' (z, y, x) offsets: a
+//! plane or row whose gap alone is beyond the reach is skipped at once. In a dense grid whose
+//! x side is full, a row is one x range: its ends are the outermost offsets within reach (the
+//! gaps grow with |offset|, so the cells within reach are contiguous), found without a branch per
+//! cell, and the cells of one periodic image follow each other in memory, so the row is scanned
+//! as at most two slot ranges (the part wrapped across the boundary first). Hashed grids and
+//! deduplicated x sides go cell by cell. The candidates, and their order, are those of a
+//! cell-by-cell walk of the stencil in (z, y, x) offset order.
 //!
 //! With ghosts (particle indices >= owned) a pair is kept only on the rank that owns its
 //! carrier (carries_pair: the smaller sphere), so that every pair is stored exactly once over
@@ -29,6 +32,7 @@ struct PairTraversal {
   LevelGrids grids;
   StencilTable stencils;
   Kokkos::View<int*, MemSpace> bucket_start, slot_particle, slot_level;
+  Kokkos::View<float*, MemSpace> bucket_radius;
   Kokkos::View<long long*, MemSpace> slot_key;
   VectorView slot_position;
   ScalarView slot_radius;
@@ -40,7 +44,7 @@ struct PairTraversal {
   PairTraversal(const LevelGrids& g, const StencilTable& s, const CellBins& b, const PeriodicBox& bx,
                 double sk, const Particles& particles)
       : grids(g), stencils(s), bucket_start(b.bucket_start), slot_particle(b.slot_particle),
-        slot_level(b.slot_level), slot_key(b.slot_key), slot_position(b.slot_position),
+        slot_level(b.slot_level), bucket_radius(b.bucket_radius), slot_key(b.slot_key), slot_position(b.slot_position),
         slot_radius(b.slot_radius), box(bx), skin(sk), owned(particles.size()), id(particles.id) {}
 
   //! What the candidate loop needs to know about the particle whose partners it looks for.
@@ -52,8 +56,9 @@ struct PairTraversal {
     bool few_cells;  //!< the level's grid has a side with under 3 cells: minimum image needed
   };
 
-  //! Calls visit.cell() for every stencil cell within reach, visit.candidate() for every candidate and visit.pair(j) (j a particle index) for every
-  //! pair of the particle in slot k that this slot owns.
+  //! Calls visit.row() for every stencil row within reach, visit.cells_within(n) for the n cells within
+  //! reach in it, visit.candidate() for every candidate and visit.pair(j) (j a particle index)
+  //! for every pair of the particle in slot k that this slot owns.
   template <class Visitor>
   KOKKOS_INLINE_FUNCTION void for_each_partner(const int k, Visitor& visit) const {
     Probe p;
@@ -67,97 +72,136 @@ struct PairTraversal {
       const GridGeometry& g = grids.level[L];
       if (g.particles == 0) continue;
       const LevelStencil& st = stencils.level[L];
+      const int sub = g.sub;
       int cell[3];
-      double below2[3], above2[3];  // squared distances from x to the lower and upper faces of its cell
+      // gap2[d][o + sub]: squared distance from x to the cell at offset o along d (0 for o = 0;
+      // along a side of 2 cells the other cell is next to x on both sides, one of 1 cell has 0).
+      // Every gap is a lower bound of the distance to any point of the cell (minimum image).
+      double gap2[3][2 * kMaxSubdivision + 1];
       p.few_cells = false;
       for (int d = 0; d < 3; ++d) {
         cell[d] = g.coordinate(p.x[d], d);
         const double below = p.x[d] - (g.origin[d] + cell[d] * g.cell_length[d]);
         const double above = g.cell_length[d] - below;
-        below2[d] = below * below;
-        above2[d] = above * above;
-        p.few_cells = p.few_cells || g.cells[d] < 3;
+        gap2[d][sub] = 0.0;
+        for (int o = 1; o <= sub; ++o) {
+          const double b = below + (o - 1) * g.cell_length[d], a = above + (o - 1) * g.cell_length[d];
+          const double both = b < a ? b : a;
+          gap2[d][sub - o] = st.full[d] ? b * b : 0.0;
+          gap2[d][sub + o] = st.full[d] ? a * a : (g.cells[d] == 2 ? both * both : 0.0);
+        }
+        p.few_cells = p.few_cells || !st.full[d];
       }
       const double reach = p.r + g.max_radius + skin;
       const double reach2 = reach * reach;
       // Same level: the half stencil (forward cells; in the home cell, later slots only), or with
-      // a side under 3 cells the whole deduplicated box with later slots only. Cross level: all.
+      // a deduplicated side the whole box with later slots only. Cross level: all.
       const bool half = L == home && st.half;
       const int min_slot_all = (L == home && !st.half) ? k + 1 : 0;
       for (int dz = half ? 0 : st.lo[2]; dz <= st.hi[2]; ++dz) {
-        int cz;
-        double sz, gz2;
-        neighbour_cell(g, 2, cell[2], dz, below2, above2, cz, sz, gz2);
+        const double gz2 = gap2[2][dz + sub];
         if (gz2 >= reach2) continue;  // the whole plane is beyond reach
+        int cz;
+        double sz;
+        neighbour_cell(g, st, 2, cell[2], dz, cz, sz);
         for (int dy = (half && dz == 0) ? 0 : st.lo[1]; dy <= st.hi[1]; ++dy) {
-          int cy;
-          double sy, gy2;
-          neighbour_cell(g, 1, cell[1], dy, below2, above2, cy, sy, gy2);
+          const double gy2 = gap2[1][dy + sub];
           // The whole row is beyond reach (rounding cannot make a cell of it nearer: sums of
           // non-negative terms are monotone in every term).
           if (gy2 + gz2 >= reach2) continue;
+          int cy;
+          double sy;
+          neighbour_cell(g, st, 1, cell[1], dy, cy, sy);
+          visit.row();
           const bool home_row = half && dz == 0 && dy == 0;
-          // A run of cells scanned as one slot range: [run_first, run_last), periodic shift run_sx.
-          bool run_open = false;
-          int run_first = 0, run_last = 0;
-          double run_sx = 0.0;
+          if (g.dense && st.full[0]) {
+            // The row's x range: offsets lo .. hi within reach (the same sums as a cell-by-cell
+            // walk, so the same cells), from the home cell on in the home row of a half stencil.
+            int lo = 0, hi = 0;
+            for (int o = 1; o <= sub; ++o) {
+              lo -= ((gap2[0][sub - o] + gy2) + gz2 < reach2) ? 1 : 0;
+              hi += ((gap2[0][sub + o] + gy2) + gz2 < reach2) ? 1 : 0;
+            }
+            if (home_row) lo = 0;
+            const int n = g.cells[0];
+            const long long row = g.bucket(g.key(0, cy, cz));  // bucket of the row's cell x = 0
+            // Drop end cells beyond their own reach r_i + (largest radius in the cell) + skin, or
+            // empty (a cell between two kept ones is scanned anyway: its slots lie in the range).
+            const double gyz2[2] = {gy2, gz2};
+            while (lo < hi && beyond(p, row, n, cell[0] + lo, gap2[0][lo + sub], gyz2)) ++lo;
+            while (hi > lo && beyond(p, row, n, cell[0] + hi, gap2[0][hi + sub], gyz2)) --hi;
+            if (lo == hi && !home_row && beyond(p, row, n, cell[0] + lo, gap2[0][lo + sub], gyz2)) continue;
+            visit.cells_within(hi - lo + 1);
+            const int c_lo = cell[0] + lo, c_hi = cell[0] + hi;
+            // Wrapped part below x = 0 (image shifted by -L), the part inside, wrapped part above.
+            if (c_lo < 0)
+              scan_range(p, row + c_lo + n, row + (c_hi < 0 ? c_hi : -1) + n, min_slot_all, -box.length[0], sy, sz,
+                         visit);
+            if (c_hi >= 0 && c_lo < n)
+              scan_range(p, row + (c_lo < 0 ? 0 : c_lo), row + (c_hi >= n ? n - 1 : c_hi),
+                         home_row ? k + 1 : min_slot_all, 0.0, sy, sz, visit);
+            if (c_hi >= n)
+              scan_range(p, row + (c_lo > n ? c_lo : n) - n, row + c_hi - n, min_slot_all, box.length[0], sy, sz,
+                         visit);
+            continue;
+          }
+          // Hashed grid or deduplicated x side: cell by cell.
           for (int dx = home_row ? 0 : st.lo[0]; dx <= st.hi[0]; ++dx) {
+            if ((gap2[0][dx + sub] + gy2) + gz2 >= reach2) continue;
             int cx;
-            double sx, gx2;
-            neighbour_cell(g, 0, cell[0], dx, below2, above2, cx, sx, gx2);
-            if ((gx2 + gy2) + gz2 >= reach2) continue;  // the sum of a cell-by-cell walk, bit for bit
-            visit.cell();
+            double sx;
+            neighbour_cell(g, st, 0, cell[0], dx, cx, sx);
             const long long key = g.key(cx, cy, cz);
             const long long bucket = g.bucket(key);
+            const double cell_reach = p.r + static_cast<double>(bucket_radius(bucket)) + skin;
+            if (!(cell_reach > 0.0 && (gap2[0][dx + sub] + gy2) + gz2 < cell_reach * cell_reach)) continue;
+            visit.cells_within(1);
             int first = bucket_start(bucket);
             const int last = bucket_start(bucket + 1);
             // Later slots only: in the home cell of a half stencil, or everywhere (min_slot_all).
             const int min_slot = (home_row && dx == 0) ? k + 1 : min_slot_all;
             if (first < min_slot) first = min_slot;
-            if (!g.dense) {  // hashed: a bucket may hold other cells too, so one cell at a time
-              scan(p, first, last, key, false, Vec3{{sx, sy, sz}}, visit);
-              continue;
-            }
-            // Dense: extend the open run when this cell's slots follow it in the same image. A cell
-            // joined this way never needs "later slots only" beyond the run's: the home cell of a
-            // half stencil opens its run (and its successors' slots all come after k), and with
-            // min_slot_all every cell has the same bound.
-            if (run_open && first == run_last && sx == run_sx) {
-              if (last > run_last) run_last = last;
-              continue;
-            }
-            if (run_open) scan(p, run_first, run_last, 0, true, Vec3{{run_sx, sy, sz}}, visit);
-            run_open = true;
-            run_first = first;
-            run_last = last < first ? first : last;
-            run_sx = sx;
+            scan(p, first, last, key, g.dense != 0, Vec3{{sx, sy, sz}}, visit);
           }
-          if (run_open) scan(p, run_first, run_last, 0, true, Vec3{{run_sx, sy, sz}}, visit);
         }
       }
     }
   }
 
-  //! Cell coordinate c, periodic shift s (x_j + shift lies next to x) and squared gap g2 of the
-  //! neighbour at offset o along side d of a cell at coordinate home.
-  KOKKOS_INLINE_FUNCTION void neighbour_cell(const GridGeometry& g, const int d, const int home, const int o,
-                                             const double* below2, const double* above2, int& c, double& s,
-                                             double& g2) const {
+  //! Cell coordinate c and periodic shift s (x_j + shift lies next to x) of the neighbour at
+  //! offset o along side d of a cell at coordinate home (no shift along a deduplicated side).
+  KOKKOS_INLINE_FUNCTION void neighbour_cell(const GridGeometry& g, const LevelStencil& st, const int d,
+                                             const int home, const int o, int& c, double& s) const {
     c = home + o;
     s = 0.0;
-    g2 = 0.0;
-    if (g.cells[d] >= 3) {
-      if (o != 0) g2 = o < 0 ? below2[d] : above2[d];
-      if (c < 0) {
-        c += g.cells[d];
-        s = -box.length[d];
-      } else if (c >= g.cells[d]) {
-        c -= g.cells[d];
-        s = box.length[d];
-      }
+    if (c < 0) {
+      c += g.cells[d];
+      s = -box.length[d];
     } else if (c >= g.cells[d]) {
-      c -= g.cells[d];  // the neighbour lies on both sides: no face to measure from
+      c -= g.cells[d];
+      if (st.full[d]) s = box.length[d];  // else the neighbour lies on both sides: no shift
     }
+  }
+
+  //! Whether the cell at x coordinate c (periodic) of the dense row starting at bucket `row` is
+  //! empty or farther (squared gap gx2 + gyz2[0] + gyz2[1]) than r_i + its largest radius + skin.
+  KOKKOS_INLINE_FUNCTION bool beyond(const Probe& p, const long long row, const int n, const int c, const double gx2,
+                                     const double* gyz2) const {
+    const int wrapped = c < 0 ? c + n : (c >= n ? c - n : c);
+    const double cell_reach = p.r + static_cast<double>(bucket_radius(row + wrapped)) + skin;
+    return !(cell_reach > 0.0 && (gx2 + gyz2[0]) + gyz2[1] < cell_reach * cell_reach);
+  }
+
+  //! The candidates in the dense buckets first_bucket .. last_bucket (one row, one image), from
+  //! slot min_slot on.
+  template <class Visitor>
+  KOKKOS_INLINE_FUNCTION void scan_range(const Probe& p, const long long first_bucket, const long long last_bucket,
+                                         const int min_slot, const double sx, const double sy, const double sz,
+                                         Visitor& visit) const {
+    int first = bucket_start(first_bucket);
+    const int last = bucket_start(last_bucket + 1);
+    if (first < min_slot) first = min_slot;
+    scan(p, first, last, 0, true, Vec3{{sx, sy, sz}}, visit);
   }
 
   //! The candidates in slots [first, last) (of cell `key` only, unless `dense`).

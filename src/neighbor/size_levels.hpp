@@ -26,6 +26,11 @@ struct LevelSpec {
   //! to upper_diameters[L]; one more level is added above the last boundary when particles are
   //! larger than it.
   std::vector<double> upper_diameters;
+  //! Cells per interaction size along a side: 0 = automatic (2, i.e. cells of half the level's
+  //! largest interaction size and a stencil two cells deep, on every level with enough particles
+  //! per cell; 1 elsewhere); 1 = cells no smaller than the largest interaction size everywhere
+  //! (the standard link-cell, used by "bin"); 2 = half-size cells wherever the grid allows.
+  int subdivision = 0;
 };
 
 //! The boundaries in use, in interaction-size units (m).
@@ -48,6 +53,7 @@ struct LevelSummary {
   double cell_length[3] = {0.0, 0.0, 0.0};  //!< m
   long long cells[3] = {0, 0, 0};
   bool dense = true;           //!< dense cell array (true) or hashed occupied cells (false)
+  int subdivision = 1;         //!< cells per interaction size (the stencil reaches this many cells)
   long long buckets = 0;       //!< entries of the cell (dense) or hash (hashed) table
 };
 

@@ -9,10 +9,12 @@ void make_stencils(const LevelGrids& grids, StencilTable& table) {
     LevelStencil& s = table.level[L];
     s.half = 1;
     for (int d = 0; d < 3; ++d) {
-      // The distinct offsets along a side with g.cells[d] cells.
-      s.lo[d] = g.cells[d] >= 3 ? -1 : 0;
-      s.hi[d] = g.cells[d] >= 2 ? 1 : 0;
-      if (g.cells[d] < 3) s.half = 0;
+      // The distinct offsets along a side with g.cells[d] cells (binning gives sub = 1 unless
+      // there are at least 2 sub + 1).
+      s.full[d] = g.cells[d] >= 2 * g.sub + 1 ? 1 : 0;
+      s.lo[d] = s.full[d] ? -g.sub : 0;
+      s.hi[d] = s.full[d] ? g.sub : g.cells[d] - 1;
+      if (!s.full[d]) s.half = 0;
     }
   }
 }

@@ -2,30 +2,37 @@
 //! Cell stencils, precomputed per level pair and stored per target grid (a stencil depends only
 //! on whether the search stays in one level, and on the target grid's cell counts).
 //!
-//!  - same level: the half stencil, the home cell plus the 13 neighbours that are
-//!    lexicographically "forward" in (z, y, x); in the home cell a partner must come later in
-//!    slot order. Each same-level pair is then found once.
-//!  - cross level: the particle of a smaller level S < L is located in L's grid and examines all
-//!    27 cells around it; the search never runs from large to small, so each cross-level pair is
+//!  - same level: the half stencil, the home cell plus the cells of the (2 sub + 1)^3 box that
+//!    are lexicographically "forward" in (z, y, x) (13 with sub = 1, 62 with sub = 2); in the
+//!    home cell a partner must come later in slot order. Each same-level pair is then found once.
+//!  - cross level: the particle of a smaller level S < L is located in L's grid and examines the
+//!    whole box around it; the search never runs from large to small, so each cross-level pair is
 //!    found once (the one-way search of the paper).
+//! Offsets reach sub cells each way (sub: the grid's subdivision, cells no smaller than the
+//! level's largest interaction size over sub), so every partner is inside the box.
 //!
-//! A grid with fewer than 3 cells along some side would make offsets −1 and +1 the same cell.
-//! There the offsets are deduplicated ({0, +1} for 2 cells, {0} for 1), and the same-level
-//! stencil becomes the full deduplicated one with "partner later in slot order" on every cell.
+//! A grid with fewer than 2 sub + 1 cells along some side would make offsets -sub and +sub the
+//! same cell; binning gives such grids sub = 1. With sub = 1 and under 3 cells, the offsets are
+//! deduplicated ({0, +1} for 2 cells, {0} for 1), and the same-level stencil becomes the full
+//! deduplicated one with "partner later in slot order" on every cell.
 //!
 //! Both stencils of a level are boxes of offsets lo[d] .. hi[d] per side (the half stencil is the
 //! forward part of its box), so a level's stencil is six small integers and a flag, passed to the
-//! kernels by value; the traversal walks them as nested z, y, x loops (pair_traversal.hpp).
+//! kernels by value; the traversal walks them as z planes and y rows, and each row as one x range
+//! (pair_traversal.hpp).
 #include "neighbor/cell_grid.hpp"
 
 namespace polydem::neighbor {
 
-//! The offsets of one level's stencils: lo[d] .. hi[d] along side d (−1 .. 1 with at least 3
-//! cells, 0 .. 1 with 2, 0 .. 0 with 1).
+//! The offsets of one level's stencils: lo[d] .. hi[d] along side d (-sub .. sub with at least
+//! 2 sub + 1 cells; with sub = 1: 0 .. 1 with 2 cells, 0 .. 0 with 1).
 struct LevelStencil {
   int lo[3] = {0, 0, 0};
   int hi[3] = {0, 0, 0};
-  //! 1: every side has at least 3 cells and the same-level stencil is the half (forward) one;
+  //! 1 along a side with 2 sub + 1 cells or more (periodic shifts, gaps to the faces prune);
+  //! 0 along a side with deduplicated offsets (no shift: the scan takes the minimum image).
+  int full[3] = {1, 1, 1};
+  //! 1: every side is full and the same-level stencil is the half (forward) one;
   //! 0: the same-level stencil is the whole box, each cell with "partner later in slot order".
   int half = 1;
 };
