@@ -190,8 +190,12 @@ void bin_particles(const Particles& particles, const PeriodicBox& box, double sk
         if (final) start(bucket) = running;
       });
   const auto slot_particle = bins.slot_particle;
+  // Filled from the bucket ends downwards in descending particle order, so that a thread's run
+  // of particles lands in ascending order and the insertion sort below has little to move
+  // (ascending order here made every bucket come out reversed: quadratic in its size).
   Kokkos::parallel_for(
-      "neighbor::bucket_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int i) {
+      "neighbor::bucket_fill", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int r) {
+        const int i = n - 1 - r;
         slot_particle(Kokkos::atomic_fetch_sub(&start(particle_bucket(i)), 1) - 1) = i;
       });
 
