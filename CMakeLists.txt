@@ -26,6 +26,24 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
+
+# Host code generation (GCC and Clang; a CUDA build leaves the host flags to nvcc_wrapper).
+# POLYDEM_HOST_ARCH: the -march the code is built for; "native" (default) uses the building
+# machine's instruction set (AVX2/AVX-512 where present: the contact law runs as a vector loop,
+# physics/contact_forces.cpp). Set it to e.g. x86-64-v3, or to "" for the compiler's default,
+# when the binaries run on other machines than the one that builds them.
+# Always: -ffp-contract=off, so that no multiply-add is fused behind the source's back and the
+# results do not depend on the instruction set (the bitwise determinism tests hold on every
+# -march); -fno-math-errno and -fno-trapping-math, which change no value (sqrt of a negative is
+# never taken, no floating-point trap is enabled) but let GCC turn the contact law's selects
+# into vector code.
+set(POLYDEM_HOST_ARCH "native" CACHE STRING "-march for host code (empty: the compiler's default)")
+if(NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-ffp-contract=off -fno-math-errno -fno-trapping-math)
+  if(POLYDEM_HOST_ARCH)
+    add_compile_options(-march=${POLYDEM_HOST_ARCH})
+  endif()
+endif()
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 include(PolydemKokkos)   # find_package(Kokkos 3.4) or build 3.4.01 from Debian's trilinos source

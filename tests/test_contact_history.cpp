@@ -159,12 +159,16 @@ TEST(ContactHistory, SameInputSameThreadsSameTrajectoryBitwise) {
 TEST(ContactHistory, SerialAndGatherAssemblyGiveTheSameBits) {
   // The serial pass adds each pair's share to j in the gather's order: the same trajectory,
   // bit for bit (memcmp: signed zeros included), through contacts made and lost and rebuilds.
+  // The host lane passes (serial, lanes) compute the law as a vector loop over structure-of-
+  // arrays lanes; the gather runs the device pass (one row per thread, branching per pair).
   const HostParticles a = run_gas("multi", 2, 1500, physics::Assembly::gather);
-  const HostParticles b = run_gas("multi", 2, 1500, physics::Assembly::serial);
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
-  EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
-  EXPECT_EQ(std::memcmp(a.angular_velocity.data(), b.angular_velocity.data(), a.size() * sizeof(Vec3)), 0);
+  for (const auto assembly : {physics::Assembly::serial, physics::Assembly::lanes}) {
+    const HostParticles b = run_gas("multi", 2, 1500, assembly);
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
+    EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
+    EXPECT_EQ(std::memcmp(a.angular_velocity.data(), b.angular_velocity.data(), a.size() * sizeof(Vec3)), 0);
+  }
   // the serial path is the one taken when asked for (host memory)
   physics::ContactForces probe(paper_material(0.5, 0.3));
   probe.set_assembly(physics::Assembly::serial);

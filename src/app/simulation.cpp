@@ -31,9 +31,9 @@ std::int64_t Simulation::run(std::int64_t steps) {
     for (auto& m : modules_)
       if (m->stop_requested(state_)) return taken;
 
-    integrator_.initial_integrate(particles, dt);          // half kick, drift
     const PeriodicBox next = deformed(state_.box, dt);      // box strain at the current rates
-    remap_positions_affine(state_.box, next, particles.position, particles.size());
+    // half kick, drift, affine remap of the positions into the deformed box: one sweep
+    integrator_.initial_integrate(particles, dt, AffineRemap(state_.box, next));
     state_.box = next;
     for (auto& m : modules_) m->pre_force(state_);         // exchange, neighbor rebuild if needed
     compute_forces(ForcePass::step);                        // contact forces and torques

@@ -13,24 +13,25 @@ PeriodicBox deformed(const PeriodicBox& box, double dt) {
   return next;
 }
 
-void remap_positions_affine(const PeriodicBox& before, const PeriodicBox& after, VectorView position,
-                            int count) {
-  // x' = x + (x − c)(s − 1) about the centre c: exact for a box that did not change, and the
-  // rounding error scales with the strain increment rather than with |x|.
-  Vec3 stretch_minus_one, old_centre, centre_shift;
-  bool changed = false;
+AffineRemap::AffineRemap(const PeriodicBox& before, const PeriodicBox& after) {
+  // About the centre: exact for a box that did not change, and the rounding error scales with the
+  // strain increment rather than with |x|.
   for (int d = 0; d < 3; ++d) {
     stretch_minus_one[d] = after.length[d] / before.length[d] - 1.0;
     old_centre[d] = before.centre(d);
     centre_shift[d] = after.centre(d) - before.centre(d);
     changed = changed || stretch_minus_one[d] != 0.0 || centre_shift[d] != 0.0;
   }
-  if (!changed) return;
+}
+
+void remap_positions_affine(const PeriodicBox& before, const PeriodicBox& after, VectorView position,
+                            int count) {
+  const AffineRemap remap(before, after);
+  if (!remap.changed) return;
   Kokkos::parallel_for(
       "polydem::remap_positions_affine", Kokkos::RangePolicy<ExecSpace>(0, count),
       KOKKOS_LAMBDA(const int i) {
-        for (int d = 0; d < 3; ++d)
-          position(i, d) += (position(i, d) - old_centre[d]) * stretch_minus_one[d] + centre_shift[d];
+        for (int d = 0; d < 3; ++d) position(i, d) = remap(position(i, d), d);
       });
 }
 

@@ -61,6 +61,19 @@ struct MinimumImage {
 //! The box after time dt at its current strain rate: L_d ← L_d · exp(rate_d · dt), centre fixed.
 PeriodicBox deformed(const PeriodicBox& box, double dt);
 
+//! The affine remap of one deformation step, x' = x + (x − c)(s − 1) + Δc about the old centre c
+//! (stretch s, centre shift Δc), one coordinate at a time: what remap_positions_affine applies,
+//! for sweeps that fuse it with other per-particle work (VelocityVerlet::initial_integrate).
+struct AffineRemap {
+  Vec3 stretch_minus_one{{0.0, 0.0, 0.0}}, old_centre{{0.0, 0.0, 0.0}}, centre_shift{{0.0, 0.0, 0.0}};
+  bool changed = false;  //!< false: the box did not change, x' = x
+  AffineRemap() = default;
+  AffineRemap(const PeriodicBox& before, const PeriodicBox& after);
+  KOKKOS_INLINE_FUNCTION double operator()(double x, int d) const {
+    return x + ((x - old_centre[d]) * stretch_minus_one[d] + centre_shift[d]);
+  }
+};
+
 //! Affine map of positions from box `before` to box `after` (same centre-relative fractions).
 void remap_positions_affine(const PeriodicBox& before, const PeriodicBox& after, VectorView position,
                             int count);

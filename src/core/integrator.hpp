@@ -5,6 +5,7 @@
 //!   final_integrate:   v += dt/2 (F/m + g);  ω += dt/2 T/I
 //! Frozen particles keep their prescribed v and ω and still move by v. Orientation is not
 //! tracked: spheres are isotropic.
+#include "core/box.hpp"
 #include "core/particles.hpp"
 
 namespace polydem {
@@ -16,7 +17,10 @@ struct IntegratorSettings {
 class VelocityVerlet {
  public:
   explicit VelocityVerlet(IntegratorSettings settings = {}) : settings_(settings) {}
-  void initial_integrate(Particles& particles, double dt) const;
+  void initial_integrate(Particles& particles, double dt) const { initial_integrate(particles, dt, AffineRemap()); }
+  //! The first half of the step and then the box's affine remap of every position, in one sweep
+  //! over the particles (the same operations as initial_integrate and remap_positions_affine).
+  void initial_integrate(Particles& particles, double dt, const AffineRemap& remap) const;
   void final_integrate(Particles& particles, double dt) const;
   const IntegratorSettings& settings() const { return settings_; }
 

@@ -1,9 +1,12 @@
 #include "physics/contact_forces.hpp"
 
 #include <cmath>
-
+#include <cstdint>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace polydem::physics {
 
@@ -156,68 +159,214 @@ Assembly ContactForces::assembly_in_use() const {
   constexpr bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
   if (!host_memory) return Assembly::gather;
   if (assembly_ != Assembly::automatic) return assembly_;
-  return ExecSpace().concurrency() == 1 ? Assembly::serial : Assembly::gather;
+  return ExecSpace().concurrency() == 1 ? Assembly::serial : Assembly::lanes;
 }
 
-void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
-  if constexpr (Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible) {
-    const HertzMindlinParams params = params_;
-    const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
-    const SlotVectorView history = history_, slot_force = slot_force_;
-    const Particles particles = p;
-    const VectorView force = p.force, torque = p.torque;
-    const int rows = list_.count;
-    if (static_cast<int>(partner_sums_.extent(0)) < rows)
-      partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
-    const auto partner = partner_sums_;
-    for (int i = 0; i < rows; ++i)
-      for (int d = 0; d < 6; ++d) partner(i, d) = 0.0;
-    const MinimumImage image(box);
-    for (int i = 0; i < rows; ++i) {
-      Vec3 force_i{{0.0, 0.0, 0.0}}, torque_i{{0.0, 0.0, 0.0}};
-      for (int s = offsets(i); s < offsets(i + 1); ++s) {
-        const int j = neighbors(s);
-        ContactKinematics c;
-        if (!contact_kinematics(particles, box, image, i, j, c)) {
-          // Released spring and a zero slot force, written only where not zero already (most
-          // listed pairs out of contact stay so); the gather's "+ 0" on j's torque sum turns a
-          // −0 into +0, repeated here so that both paths give the same bits.
-          for (int d = 0; d < 3; ++d) {
-            if (advance_history && (history(s, d) != 0.0 || std::signbit(history(s, d)))) history(s, d) = 0.0;
-            if (slot_force(s, d) != 0.0 || std::signbit(slot_force(s, d))) slot_force(s, d) = 0.0;
-            partner(j, 3 + d) = partner(j, 3 + d) + 0.0;
-          }
-          continue;
-        }
-        Vec3 displacement = load3(history, s);
-        const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
-        if (advance_history) store3(history, s, displacement);
-        store3(slot_force, s, r.force_on_i);
-        force_i = force_i + r.force_on_i;
-        torque_i = torque_i + r.torque_on_i;
-        for (int d = 0; d < 3; ++d) {  // the gather's f − F_s and t + T_j,s, in slot order
-          partner(j, d) = partner(j, d) - r.force_on_i[d];
-          partner(j, 3 + d) = partner(j, 3 + d) + r.torque_on_j[d];
-        }
-      }
-      for (int d = 0; d < 3; ++d) {
-        force(i, d) += force_i[d];
-        torque(i, d) += torque_i[d];
-      }
-    }
-    for (int j = 0; j < rows; ++j)
-      for (int d = 0; d < 3; ++d) {
-        force(j, d) += partner(j, d);
-        torque(j, d) += partner(j, 3 + d);
-      }
+//! The host pass's scratch: one lane per list slot of a chunk of the list, structure of arrays,
+//! so that the candidate test and the contact law run as one vector loop over the chunk.
+struct ContactLanes {
+  static constexpr int kSlots = 256;  //!< list slots per chunk (the lanes stay in L1 and L2)
+  // Each array one cache line longer than the chunk: arrays 2 KiB apart would all map to the
+  // same L1 sets, and the lane loop touches all of them at the same index.
+  static constexpr int kStride = kSlots + 8;
+  int row[kStride];         //!< in: the particle i whose row holds the slot
+  int in_contact[kStride];  //!< out: δ > 0
+  double history[3][kStride], force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
+};
+
+namespace {
+
+//! Whether any of the three entries of row s has a bit set (is not +0).
+template <class View>
+bool any_bit_set(const View& v, int s) {
+  std::uint64_t bits[3];
+  if constexpr (std::is_same<typename View::array_layout, Kokkos::LayoutRight>::value) {
+    std::memcpy(bits, &v(s, 0), sizeof bits);  // the row is contiguous
+  } else {
+    for (int d = 0; d < 3; ++d) std::memcpy(&bits[d], &v(s, d), sizeof bits[d]);
   }
+  return (bits[0] | bits[1] | bits[2]) != 0;
+}
+
+//! The candidate test and the contact law for slots [first, first + count), lane m = slot
+//! first + m: the operations of contact_kinematics() and hertz_mindlin(), lane by lane, so the
+//! same bits as the device pass's row loop. Lanes out of contact compute values nobody reads
+//! (no branch, so that the loop vectorises; no floating-point trap is enabled).
+template <bool advance_history>
+void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, const PeriodicBox& box,
+                          const MinimumImage& image, const IndexView& neighbors, const SlotVectorView& history,
+                          double dt, int first, int count, ContactLanes& l) {
+  const VectorView position = p.position, velocity = p.velocity, spin = p.angular_velocity;
+  const ScalarView radius = p.radius, mass = p.mass;
+#pragma GCC ivdep
+  for (int m = 0; m < count; ++m) {
+    const int s = first + m, i = l.row[m], j = neighbors(s);
+    const Vec3 branch = image(load3(position, i) - load3(position, j));
+    const double distance2 = norm2(branch);
+    const double radius_sum = radius(i) + radius(j);
+    l.in_contact[m] = distance2 < radius_sum * radius_sum;
+    ContactKinematics c;
+    c.distance = math::sqrt(distance2);
+    c.normal = (1.0 / c.distance) * branch;
+    c.overlap = radius_sum - c.distance;
+    c.radius_i = radius(i);
+    c.radius_j = radius(j);
+    c.effective_radius = c.radius_i * c.radius_j / radius_sum;
+    c.effective_mass = mass(i) * mass(j) / (mass(i) + mass(j));
+    c.relative_velocity = load3(velocity, i) - load3(velocity, j) + box.affine_velocity(branch);
+    c.angular_velocity_i = load3(spin, i);
+    c.angular_velocity_j = load3(spin, j);
+    Vec3 displacement = load3(history, s);
+    const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
+    // Written out: GCC leaves an inner loop over d here unrolled too late to vectorise the lanes.
+    l.history[0][m] = displacement[0];
+    l.history[1][m] = displacement[1];
+    l.history[2][m] = displacement[2];
+    l.force_on_i[0][m] = r.force_on_i[0];
+    l.force_on_i[1][m] = r.force_on_i[1];
+    l.force_on_i[2][m] = r.force_on_i[2];
+    l.torque_on_i[0][m] = r.torque_on_i[0];
+    l.torque_on_i[1][m] = r.torque_on_i[1];
+    l.torque_on_i[2][m] = r.torque_on_i[2];
+    l.torque_on_j[0][m] = r.torque_on_j[0];
+    l.torque_on_j[1][m] = r.torque_on_j[1];
+    l.torque_on_j[2][m] = r.torque_on_j[2];
+  }
+}
+
+//! What the host lane pass does with the partner's share of a contact (slot s, partner j,
+//! lane m): add it to j's partner sum at once (one thread), or store it per slot for the gather.
+struct PartnerSums {
+  Kokkos::View<double* [6], MemSpace> sums;
+  void contact(int, int j, const ContactLanes& l, int m) const {
+    for (int d = 0; d < 3; ++d) {
+      sums(j, d) = sums(j, d) - l.force_on_i[d][m];
+      sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][m];
+    }
+  }
+  // The gather's "+ 0" on j's torque sum for a slot out of contact is not repeated: a sum
+  // that starts at +0 never becomes −0, so adding +0 changes no bit.
+  void release(int) const {}
+};
+
+struct SlotTorques {
+  SlotVectorView torque_on_j;
+  void contact(int s, int, const ContactLanes& l, int m) const {
+    for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][m];
+  }
+  void release(int s) const {
+    if (any_bit_set(torque_on_j, s)) store3(torque_on_j, s, Vec3{{0.0, 0.0, 0.0}});
+  }
+};
+
+//! The host pass over rows [row_begin, row_end), in chunks of list slots: (1) candidate test
+//! and contact law for every slot of the chunk as one vector loop; (2) in slot order, the
+//! history and slot force stored (a slot out of contact is released: +0, as the device pass
+//! writes, stored only where some bit is set, since most listed pairs out of contact stay so),
+//! each row's sum added to its particle, and the partner's share handed to `partner`. The
+//! additions of the device pass, in its order: the same bits.
+template <class Partner>
+void lane_pass(const HertzMindlinParams& params, const Particles& p, const PeriodicBox& box,
+               const neighbor::NeighborList& list, const SlotVectorView& history, const SlotVectorView& slot_force,
+               double dt, bool advance_history, int row_begin, int row_end, ContactLanes& l, const Partner& partner) {
+  const IndexView offsets = list.offsets, neighbors = list.neighbors;
+  const VectorView force = p.force, torque = p.torque;
+  const MinimumImage image(box);
+  int row = row_begin;  // the row being summed, and its sums so far
+  Vec3 force_i{{0.0, 0.0, 0.0}}, torque_i{{0.0, 0.0, 0.0}};
+  const auto finish_row = [&]() {
+    for (int d = 0; d < 3; ++d) {
+      force(row, d) += force_i[d];
+      torque(row, d) += torque_i[d];
+    }
+    force_i = Vec3{{0.0, 0.0, 0.0}};
+    torque_i = Vec3{{0.0, 0.0, 0.0}};
+    ++row;
+  };
+  int lane_row = row_begin;
+  const int slot_end = offsets(row_end);
+  for (int first = offsets(row_begin); first < slot_end; first += ContactLanes::kSlots) {
+    const int count = slot_end - first < ContactLanes::kSlots ? slot_end - first : ContactLanes::kSlots;
+    for (int m = 0; m < count; ++m) {
+      while (offsets(lane_row + 1) <= first + m) ++lane_row;
+      l.row[m] = lane_row;
+    }
+    if (advance_history)
+      contact_law_on_lanes<true>(params, p, box, image, neighbors, history, dt, first, count, l);
+    else
+      contact_law_on_lanes<false>(params, p, box, image, neighbors, history, dt, first, count, l);
+    for (int m = 0; m < count; ++m) {
+      const int s = first + m;
+      if (!l.in_contact[m]) {
+        if (advance_history && any_bit_set(history, s)) store3(history, s, Vec3{{0.0, 0.0, 0.0}});
+        if (any_bit_set(slot_force, s)) store3(slot_force, s, Vec3{{0.0, 0.0, 0.0}});
+        partner.release(s);
+        continue;
+      }
+      while (offsets(row + 1) <= s) finish_row();
+      for (int d = 0; d < 3; ++d) {
+        if (advance_history) history(s, d) = l.history[d][m];
+        slot_force(s, d) = l.force_on_i[d][m];
+        force_i[d] = force_i[d] + l.force_on_i[d][m];
+        torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
+      }
+      partner.contact(s, neighbors(s), l, m);
+    }
+  }
+  while (row < row_end) finish_row();
+}
+
+}  // namespace
+
+// One thread: one lane pass over all rows with the partner's share summed at once, then the
+// partner sums added to the particles (the gather's order, so the same bits).
+void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
+  const int rows = list_.count;
+  if (static_cast<int>(partner_sums_.extent(0)) < rows)
+    partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
+  const auto partner = partner_sums_;
+  for (int i = 0; i < rows; ++i)
+    for (int d = 0; d < 6; ++d) partner(i, d) = 0.0;
+  if (!lanes_) lanes_ = std::make_shared<ContactLanes>();
+  lane_pass(params_, p, box, list_, history_, slot_force_, dt, advance_history, 0, rows, *lanes_,
+            PartnerSums{partner});
+  const VectorView force = p.force, torque = p.torque;
+  for (int j = 0; j < rows; ++j)
+    for (int d = 0; d < 3; ++d) {
+      force(j, d) += partner(j, d);
+      torque(j, d) += partner(j, 3 + d);
+    }
 }
 
 void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
-  if (assembly_in_use() == Assembly::serial) {
+  const Assembly assembly = assembly_in_use();
+  if (assembly == Assembly::serial) {
     compute_serial(p, box, dt, advance_history);
     return;
   }
+  if (assembly == Assembly::lanes) {
+    // Host threads: lane passes over blocks of rows, the partner's share stored per slot, then
+    // the gather.
+    constexpr int kRowsPerBlock = 64;
+    const int rows = list_.count;
+    const int blocks = (rows + kRowsPerBlock - 1) / kRowsPerBlock;
+    const HertzMindlinParams params = params_;
+    const neighbor::NeighborList list = list_;
+    const SlotVectorView history = history_, slot_force = slot_force_;
+    const SlotTorques partner{slot_torque_j_};
+    const Particles particles = p;
+    Kokkos::parallel_for(
+        "polydem::hertz_mindlin_lanes", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, blocks),
+        [=](const int b) {
+          ContactLanes lanes;  // 27 KB on this thread's stack
+          const int row_end = (b + 1) * kRowsPerBlock < rows ? (b + 1) * kRowsPerBlock : rows;
+          lane_pass(params, particles, box, list, history, slot_force, dt, advance_history, b * kRowsPerBlock,
+                    row_end, lanes, partner);
+        });
+    gather_partner_shares(p);
+    return;
+  }
+  // The device pass (any backend): one row per thread, the partner's share stored per slot.
   const HertzMindlinParams params = params_;
   const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
   const SlotVectorView history = history_, slot_force = slot_force_, slot_torque_j = slot_torque_j_;
@@ -253,6 +402,12 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
         }
       });
 
+  gather_partner_shares(p);
+}
+
+void ContactForces::gather_partner_shares(Particles& p) {
+  const VectorView force = p.force, torque = p.torque;
+  const SlotVectorView slot_force = slot_force_, slot_torque_j = slot_torque_j_;
   const IndexView reverse_offsets = reverse_offsets_, reverse_slots = reverse_slots_;
   Kokkos::parallel_for(
       "polydem::gather_partner_forces", Kokkos::RangePolicy<ExecSpace>(0, list_.count),

@@ -11,6 +11,13 @@
 //! pair does to j straight into a per-particle partner sum, in slot order: the same additions in
 //! the same order as the gather, so the same bits, without the per-slot partner torque, the
 //! transposed gather and the second sweep over the list (Assembly::serial; automatic picks it).
+//!
+//! On the host both run the contact law as a vector loop (AVX2/AVX-512 with POLYDEM_HOST_ARCH):
+//! a chunk of list slots at a time, candidate test and law for every slot of the chunk in
+//! structure-of-arrays lanes, then the stores and sums in slot order (the lane pass). The device
+//! pass branches per pair instead; all paths do the same operations per pair, so the same bits.
+#include <memory>
+
 #include "core/box.hpp"
 #include "core/pair_records.hpp"
 #include "core/particles.hpp"
@@ -43,14 +50,21 @@ struct ContactRecords {
   Kokkos::View<double*, MemSpace> overlap;
 };
 
-//! How the partner's share of each pair reaches it (see above).
-enum class Assembly { automatic, gather, serial };
+//! Scratch of the host pass with one thread (contact_forces.cpp).
+struct ContactLanes;
+
+//! How the pass runs and how the partner's share of each pair reaches it (see above):
+//! gather: the device pass, one row per thread, then the transposed gather (every backend);
+//! lanes: host threads, blocks of rows through the vectorised lane pass, then the same gather;
+//! serial: one host thread, the lane pass with the partner's share summed at once.
+//! All three give the same bits.
+enum class Assembly { automatic, gather, serial, lanes };
 
 class ContactForces {
  public:
   explicit ContactForces(const HertzMindlinParams& params) : params_(params) {}
 
-  //! automatic: serial where the execution space has one thread and host memory, else gather.
+  //! automatic: with host memory, serial for one thread and lanes for more; gather on a device.
   void set_assembly(Assembly assembly) { assembly_ = assembly; }
   //! The path compute() takes now.
   Assembly assembly_in_use() const;
@@ -101,6 +115,9 @@ class ContactForces {
   //! Holds `list` with `history` parallel to its slots and builds the transposed index. Public
   //! only because nvcc refuses extended device lambdas in private member functions.
   void install_list(const neighbor::NeighborList& list, const SlotVectorView& history);
+  //! Adds each slot's partner share (−slot force, slot torque on j) to its partner j through the
+  //! transposed index, in slot order. Public for the same reason.
+  void gather_partner_shares(Particles& particles);
 
  private:
   void compute_serial(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
@@ -111,6 +128,7 @@ class ContactForces {
   SlotVectorView slot_torque_j_;  //!< torque on the partner j (gather assembly)
   Assembly assembly_ = Assembly::automatic;
   Kokkos::View<double* [6], MemSpace> partner_sums_;  //!< serial assembly: force and torque on each j
+  std::shared_ptr<ContactLanes> lanes_;                //!< serial assembly: scratch (copies share it)
   Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
 };
 

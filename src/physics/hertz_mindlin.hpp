@@ -76,20 +76,24 @@ struct ContactResult {
 //! Keeps the stored tangential displacement in the current tangent plane as the contact rotates:
 //! remove its normal component and rescale to the old magnitude. As in LAMMPS, the projection is
 //! skipped while the normal component is negligible (|h·n| k_t ≤ 1e-10 μ|F_n|).
-KOKKOS_INLINE_FUNCTION void rotate_into_tangent_plane(Vec3& displacement, const Vec3& normal,
+//! Written without branches (both outcomes computed, one selected: the same values as the
+//! branching form) so that a loop over contacts vectorises (contact_forces.cpp, host pass).
+KOKKOS_FORCEINLINE_FUNCTION void rotate_into_tangent_plane(Vec3& displacement, const Vec3& normal,
                                                       double tangential_stiffness, double force_limit) {
   const double normal_part = dot(displacement, normal);
-  if (math::fabs(normal_part) * tangential_stiffness <= 1e-10 * force_limit) return;
+  const bool negligible = math::fabs(normal_part) * tangential_stiffness <= 1e-10 * force_limit;
   const double before = math::sqrt(norm2(displacement));
-  displacement = displacement - normal_part * normal;
-  const double after = math::sqrt(norm2(displacement));
-  displacement = (after > 0.0 ? before / after : 0.0) * displacement;
+  const Vec3 projected = displacement - normal_part * normal;
+  const double after = math::sqrt(norm2(projected));
+  const double scale = after > 0.0 ? before / (after > 0.0 ? after : 1.0) : 0.0;
+  const Vec3 rotated = scale * projected;
+  for (int d = 0; d < 3; ++d) displacement[d] = negligible ? displacement[d] : rotated[d];
 }
 
 //! One step of the contact law. `displacement` is the elastic tangential displacement of i's
 //! contact point relative to j's (the per-contact history); it is advanced by dt only when
 //! `advance_history` (not in the set-up force pass before a run, as in LAMMPS).
-KOKKOS_INLINE_FUNCTION ContactResult hertz_mindlin(const HertzMindlinParams& p, const ContactKinematics& c,
+KOKKOS_FORCEINLINE_FUNCTION ContactResult hertz_mindlin(const HertzMindlinParams& p, const ContactKinematics& c,
                                                    Vec3& displacement, double dt, bool advance_history) {
   const Vec3& n = c.normal;
   // Normal: elastic Hertz plus viscous damping on the normal relative velocity. A non-cohesive
@@ -114,21 +118,20 @@ KOKKOS_INLINE_FUNCTION ContactResult hertz_mindlin(const HertzMindlinParams& p, 
     rotate_into_tangent_plane(displacement, n, k_t, force_limit);
     displacement = displacement + dt * tangential_velocity;
   }
-  Vec3 tangential_force = -k_t * displacement - damping_tangential * tangential_velocity;
-  const double magnitude2 = norm2(tangential_force);
-  bool sliding = false;
-  if (magnitude2 > force_limit * force_limit) {
-    // Slide: the force moves onto the Coulomb cone and the spring keeps the displacement that
-    // this force implies, h = −(F_t + η_t v_t)/k_t. A contact without a spring has no friction.
-    sliding = true;
-    if (norm2(displacement) != 0.0) {
-      const double scale = force_limit / math::sqrt(magnitude2);
-      if (advance_history)
-        displacement = (-1.0 / k_t) * (scale * tangential_force + damping_tangential * tangential_velocity);
-      tangential_force = scale * tangential_force;
-    } else {
-      tangential_force = Vec3{{0.0, 0.0, 0.0}};
-    }
+  const Vec3 trial_force = -k_t * displacement - damping_tangential * tangential_velocity;
+  const double magnitude2 = norm2(trial_force);
+  // Slide: the force moves onto the Coulomb cone and the spring keeps the displacement that this
+  // force implies, h = −(F_t + η_t v_t)/k_t. A contact without a spring has no friction. (Both
+  // outcomes computed and one selected, as above: magnitude2 > 0 wherever the slide is taken.)
+  const bool sliding = magnitude2 > force_limit * force_limit;
+  const bool has_spring = norm2(displacement) != 0.0;
+  const double scale = force_limit / math::sqrt(sliding ? magnitude2 : 1.0);
+  const Vec3 cone_force = scale * trial_force;
+  const Vec3 slid_displacement = (-1.0 / k_t) * (cone_force + damping_tangential * tangential_velocity);
+  Vec3 tangential_force;
+  for (int d = 0; d < 3; ++d) {
+    tangential_force[d] = sliding ? (has_spring ? cone_force[d] : 0.0) : trial_force[d];
+    if (advance_history) displacement[d] = sliding && has_spring ? slid_displacement[d] : displacement[d];
   }
 
   ContactResult r;
