@@ -6,12 +6,13 @@
 #
 # 1. BUILD_DIR/perf/neighbor_bench times bin and multi (1-4 levels, automatic) and writes each
 #    packing as a LAMMPS data file;
-# 2. LAMMPS (lmp, 2 MPI ranks) reads each file and rebuilds its lists every step for
+# 2. LAMMPS (lmp, LMP_RANKS MPI ranks, default 2) reads each file and rebuilds its lists every step for
 #    LMP_STEPS steps with `neighbor SKIN bin` and `neighbor SKIN multi` (2 and 3 log-spaced
 #    collections, comm_modify mode multi reduce/multi); the Neigh row of its timing breakdown
 #    divided by the number of builds is its build time.
 # Output in OUT_DIR (default perf/out/neighbor): polydem.csv, lammps.csv, logs.
-# Env: OMP_NUM_THREADS (default 2), LMP_STEPS (default 5), LMP_TIMEOUT seconds per run (default 600),
+# Env: OMP_NUM_THREADS (default 2), LMP_RANKS (default 2), LMP_STEPS (default 5), LMP_TIMEOUT seconds
+#      per run (default 600), LMP_VARIANTS (default "bin multi2 multi3"),
 #      SKIP_POLYDEM=1 to rerun only the LAMMPS part on the data files listed in OUT_DIR/polydem.txt.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -22,6 +23,8 @@ psds=${4:-log,linear}
 out=${OUT_DIR:-$here/out/neighbor}
 steps=${LMP_STEPS:-5}
 timeout_s=${LMP_TIMEOUT:-600}
+lmp_ranks=${LMP_RANKS:-2}
+variants=${LMP_VARIANTS:-"bin multi2 multi3"}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} OMP_PROC_BIND=false
 mkdir -p "$out/data"
 command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps" >&2; exit 1; }
@@ -32,14 +35,14 @@ if [[ ${SKIP_POLYDEM:-0} != 1 ]]; then
     --write-data "$out/data" | tee "$out/polydem.txt"
 fi
 
-echo "== LAMMPS (lmp, 2 MPI ranks, $steps builds per run; version in the first line of each log)"
+echo "== LAMMPS (lmp, $lmp_ranks MPI rank(s), $steps builds per run; version in the first line of each log)"
 echo "variant,psd,size_ratio,n,neigh_seconds_per_build,builds" > "$out/lammps.csv"
 printf "%-10s %-6s %6s %8s %16s\n" variant psd ratio n "neigh/build (s)"
 grep '^# data ' "$out/polydem.txt" | while read -r _ _ file _ d_min _ skin _ phi; do
   base=$(basename "$file" .data)
   psd=${base%%_*}; ratio=${base#*_ratio}; ratio=${ratio%%_n*}
   d_max=1e-3
-  for variant in bin multi2 multi3; do
+  for variant in $variants; do
     input="$out/$base.$variant.in"
     {
       echo "units si"
@@ -64,7 +67,7 @@ grep '^# data ' "$out/polydem.txt" | while read -r _ _ file _ d_min _ skin _ phi
       echo "run $steps"
     } > "$input"
     log="$out/$base.$variant.log"
-    if timeout "$timeout_s" mpirun --allow-run-as-root --oversubscribe -np 2 lmp -in "$input" -log "$log" \
+    if timeout "$timeout_s" mpirun --allow-run-as-root --oversubscribe -np "$lmp_ranks" lmp -in "$input" -log "$log" \
          -screen none </dev/null >/dev/null 2>&1; then
       neigh=$(awk '/^Neigh +\|/ {print $5}' "$log")
       builds=$(awk '/^Neighbor list builds/ {print $5}' "$log")

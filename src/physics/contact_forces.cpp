@@ -171,7 +171,7 @@ struct ContactLanes {
   static constexpr int kStride = kSlots + 8;
   int row[kStride];         //!< in: the particle i whose row holds the slot
   int in_contact[kStride];  //!< out: δ > 0
-  double history[3][kStride], force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
+  double force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
 };
 
 namespace {
@@ -195,7 +195,7 @@ bool any_bit_set(const View& v, int s) {
 template <bool advance_history>
 void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, const PeriodicBox& box,
                           const MinimumImage& image, const IndexView& neighbors, const SlotVectorView& history,
-                          double dt, int first, int count, ContactLanes& l) {
+                          const SlotVectorView& slot_force, double dt, int first, int count, ContactLanes& l) {
   const VectorView position = p.position, velocity = p.velocity, spin = p.angular_velocity;
   const ScalarView radius = p.radius, mass = p.mass;
 #pragma GCC ivdep
@@ -218,10 +218,18 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, 
     c.angular_velocity_j = load3(spin, j);
     Vec3 displacement = load3(history, s);
     const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
-    // Written out: GCC leaves an inner loop over d here unrolled too late to vectorise the lanes.
-    l.history[0][m] = displacement[0];
-    l.history[1][m] = displacement[1];
-    l.history[2][m] = displacement[2];
+    // The slot's history and force, stored for every lane (+0 out of contact: the spring is
+    // released), then the lane outputs. Written out: GCC leaves an inner loop over d here
+    // unrolled too late to vectorise the lanes.
+    const bool touching = distance2 < radius_sum * radius_sum;
+    if (advance_history) {
+      history(s, 0) = touching ? displacement[0] : 0.0;
+      history(s, 1) = touching ? displacement[1] : 0.0;
+      history(s, 2) = touching ? displacement[2] : 0.0;
+    }
+    slot_force(s, 0) = touching ? r.force_on_i[0] : 0.0;
+    slot_force(s, 1) = touching ? r.force_on_i[1] : 0.0;
+    slot_force(s, 2) = touching ? r.force_on_i[2] : 0.0;
     l.force_on_i[0][m] = r.force_on_i[0];
     l.force_on_i[1][m] = r.force_on_i[1];
     l.force_on_i[2][m] = r.force_on_i[2];
@@ -259,12 +267,11 @@ struct SlotTorques {
   }
 };
 
-//! The host pass over rows [row_begin, row_end), in chunks of list slots: (1) candidate test
-//! and contact law for every slot of the chunk as one vector loop; (2) in slot order, the
-//! history and slot force stored (a slot out of contact is released: +0, as the device pass
-//! writes, stored only where some bit is set, since most listed pairs out of contact stay so),
-//! each row's sum added to its particle, and the partner's share handed to `partner`. The
-//! additions of the device pass, in its order: the same bits.
+//! The host pass over rows [row_begin, row_end), in chunks of list slots: (1) candidate test,
+//! contact law and the stores of history and slot force for every slot of the chunk as one
+//! vector loop (a slot out of contact is released: +0, as the device pass writes); (2) in slot
+//! order, each row's sum added to its particle and the partner's share handed to `partner`.
+//! The additions of the device pass, in its order: the same bits.
 template <class Partner>
 void lane_pass(const HertzMindlinParams& params, const Particles& p, const PeriodicBox& box,
                const neighbor::NeighborList& list, const SlotVectorView& history, const SlotVectorView& slot_force,
@@ -292,21 +299,17 @@ void lane_pass(const HertzMindlinParams& params, const Particles& p, const Perio
       l.row[m] = lane_row;
     }
     if (advance_history)
-      contact_law_on_lanes<true>(params, p, box, image, neighbors, history, dt, first, count, l);
+      contact_law_on_lanes<true>(params, p, box, image, neighbors, history, slot_force, dt, first, count, l);
     else
-      contact_law_on_lanes<false>(params, p, box, image, neighbors, history, dt, first, count, l);
+      contact_law_on_lanes<false>(params, p, box, image, neighbors, history, slot_force, dt, first, count, l);
     for (int m = 0; m < count; ++m) {
       const int s = first + m;
       if (!l.in_contact[m]) {
-        if (advance_history && any_bit_set(history, s)) store3(history, s, Vec3{{0.0, 0.0, 0.0}});
-        if (any_bit_set(slot_force, s)) store3(slot_force, s, Vec3{{0.0, 0.0, 0.0}});
         partner.release(s);
         continue;
       }
       while (offsets(row + 1) <= s) finish_row();
       for (int d = 0; d < 3; ++d) {
-        if (advance_history) history(s, d) = l.history[d][m];
-        slot_force(s, d) = l.force_on_i[d][m];
         force_i[d] = force_i[d] + l.force_on_i[d][m];
         torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
       }
