@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <cstring>
 
 #include "app/simulation.hpp"
 
@@ -110,6 +111,37 @@ TEST(Integrator, FrozenParticleKeepsPrescribedVelocity) {
     EXPECT_DOUBLE_EQ(end.angular_velocity[0][d], 0.0);
   }
   EXPECT_NE(end.velocity[1][2], h.velocity[1][2]);  // the free one did accelerate
+}
+
+TEST(Integrator, FusedKickDriftRemapEqualsTheSeparateSweepsBitwise) {
+  // The run loop takes the half kick, drift and affine remap of a deforming box in one sweep;
+  // it must be the same operations as the kick-drift sweep followed by remap_positions_affine.
+  SimulationState s = two_particles();
+  HostParticles h = s.particles.copy_to_host();
+  h.flags[0] = particle_flag::frozen;  // moves by its velocity, not kicked
+  h.force[1] = Vec3{{2.0, -1.0, 0.25}};
+  h.torque[1] = Vec3{{0.1, 0.2, -0.3}};
+  h.position[1] = Vec3{{37.1, -12.9, 88.3}};
+  PeriodicBox before = s.box;
+  before.strain_rate = Vec3{{0.3, 0.3, -0.6}};
+  const double dt = 1e-2;
+  const PeriodicBox after = deformed(before, dt);
+  IntegratorSettings settings;
+  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
+  const VelocityVerlet verlet(settings);
+
+  Particles fused, separate;
+  fused.copy_from_host(h);
+  separate.copy_from_host(h);
+  verlet.initial_integrate(fused, dt, AffineRemap(before, after));
+  verlet.initial_integrate(separate, dt);
+  remap_positions_affine(before, after, separate.position, separate.size());
+  const HostParticles a = fused.copy_to_host(), b = separate.copy_to_host();
+  ASSERT_TRUE(AffineRemap(before, after).changed);
+  EXPECT_NE(a.position[1][2], h.position[1][2] + dt * a.velocity[1][2]);  // the remap did move it
+  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.angular_velocity.data(), b.angular_velocity.data(), a.size() * sizeof(Vec3)), 0);
 }
 
 // ctest runs two cases at once on the 2-core CI machine, so every case must run on the one
