@@ -1,12 +1,9 @@
 #include "physics/contact_forces.hpp"
 
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <memory>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 
 namespace polydem::physics {
 
@@ -176,18 +173,6 @@ struct ContactLanes {
 
 namespace {
 
-//! Whether any of the three entries of row s has a bit set (is not +0).
-template <class View>
-bool any_bit_set(const View& v, int s) {
-  std::uint64_t bits[3];
-  if constexpr (std::is_same<typename View::array_layout, Kokkos::LayoutRight>::value) {
-    std::memcpy(bits, &v(s, 0), sizeof bits);  // the row is contiguous
-  } else {
-    for (int d = 0; d < 3; ++d) std::memcpy(&bits[d], &v(s, d), sizeof bits[d]);
-  }
-  return (bits[0] | bits[1] | bits[2]) != 0;
-}
-
 //! The candidate test and the contact law for slots [first, first + count), lane m = slot
 //! first + m: the operations of contact_kinematics() and hertz_mindlin(), lane by lane, so the
 //! same bits as the device pass's row loop. Lanes out of contact compute values nobody reads
@@ -204,7 +189,8 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, 
     const Vec3 branch = image(load3(position, i) - load3(position, j));
     const double distance2 = norm2(branch);
     const double radius_sum = radius(i) + radius(j);
-    l.in_contact[m] = distance2 < radius_sum * radius_sum;
+    const bool touching = distance2 < radius_sum * radius_sum;
+    l.in_contact[m] = touching;
     ContactKinematics c;
     c.distance = math::sqrt(distance2);
     c.normal = (1.0 / c.distance) * branch;
@@ -221,7 +207,6 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, 
     // The slot's history and force, stored for every lane (+0 out of contact: the spring is
     // released), then the lane outputs. Written out: GCC leaves an inner loop over d here
     // unrolled too late to vectorise the lanes.
-    const bool touching = distance2 < radius_sum * radius_sum;
     if (advance_history) {
       history(s, 0) = touching ? displacement[0] : 0.0;
       history(s, 1) = touching ? displacement[1] : 0.0;
@@ -262,9 +247,7 @@ struct SlotTorques {
   void contact(int s, int, const ContactLanes& l, int m) const {
     for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][m];
   }
-  void release(int s) const {
-    if (any_bit_set(torque_on_j, s)) store3(torque_on_j, s, Vec3{{0.0, 0.0, 0.0}});
-  }
+  void release(int s) const { store3(torque_on_j, s, Vec3{{0.0, 0.0, 0.0}}); }
 };
 
 //! The host pass over rows [row_begin, row_end), in chunks of list slots: (1) candidate test,
