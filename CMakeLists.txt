@@ -32,9 +32,9 @@ endif()
 # machine's instruction set (AVX2/AVX-512 where present: the contact law runs as a vector loop,
 # physics/contact_forces.cpp). Set it to e.g. x86-64-v3, or to "" for the compiler's default,
 # when the binaries run on other machines than the one that builds them.
-# Always: -ffp-contract=off, so that no multiply-add is fused behind the source's back and the
-# results do not depend on the instruction set (the bitwise determinism tests hold on every
-# -march); -fno-math-errno and -fno-trapping-math, which change no value (sqrt of a negative is
+# Always: -ffp-contract=off, so that no multiply-add is fused behind the source's back: vector
+# and scalar code, and builds for different -march, do the same IEEE operations (the host force
+# pass's lanes give the device pass's bits, tests/test_contact_history.cpp); -fno-math-errno and -fno-trapping-math, which change no value (sqrt of a negative is
 # never taken, no floating-point trap is enabled) but let GCC turn the contact law's selects
 # into vector code.
 set(POLYDEM_HOST_ARCH "native" CACHE STRING "-march for host code (empty: the compiler's default)")
