@@ -79,8 +79,8 @@ int cells_along(double length, double size) {
 }  // namespace
 
 std::size_t CellBins::memory_bytes() const {
-  return bytes_of(bucket_start) + bytes_of(bucket_radius) + bytes_of(slot_particle) + bytes_of(slot_key) + bytes_of(slot_level) +
-         bytes_of(slot_position) + bytes_of(slot_radius) + bytes_of(particle_level) +
+  return bytes_of(bucket_start) + bytes_of(bucket_radius) + bytes_of(slot_particle) + bytes_of(slot_key) +
+         bytes_of(slot_level) + bytes_of(slot_position) + bytes_of(slot_radius) + bytes_of(particle_level) +
          bytes_of(particle_key) + bytes_of(particle_bucket);
 }
 

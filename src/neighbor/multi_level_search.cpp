@@ -95,17 +95,16 @@ SizeLevels MultiLevelSearch::levels_for(const Particles& particles, double skin,
 // Chooses the level count on the configuration at hand by a deterministic cost model rather
 // than by timing builds: a timed choice can differ between two runs of the same input, and with
 // it the list order, the force summation order and so the trajectory. Cost of a count =
-// candidate pairs examined + kRowCost candidate-equivalents per stencil row scanned (each
-// level adds a stencil walk in a coarser grid for every finer particle; a row is walked as one
-// or two slot ranges, so its cost hardly depends on its cells). kRowCost was fitted on the
-// log-diameter packings of perf/neighbor_bench, N = 1e5, one thread (2026-12-14, row-range
+// candidate pairs examined + kAutomaticRowCost candidate-equivalents per stencil row scanned
+// (each level adds a stencil walk in a coarser grid for every finer particle; a row is walked as
+// one or two slot ranges, so its cost hardly depends on its cells). The row cost was fitted on
+// the log-diameter packings of perf/neighbor_bench, N = 1e5, one thread (2026-12-14, row-range
 // traversal with per-cell radius pruning): the measured fastest count (1 level at ratio 1.2 and
-// 10, 3 at 100) needs 17 < kRowCost < 46. The best count depends on the size distribution (the
-// paper found 2 to 3 for continuous PSDs; samples with many fines gain from more). Counts go from
-// the most levels down, stopping once the cost is more than twice the best.
+// 10, 3 at 100) needs a value between 17 and 46. The best count depends on the size
+// distribution (the paper found 2 to 3 for continuous PSDs; samples with many fines gain from
+// more). Counts go from the most levels down, stopping once the cost is more than twice the best.
 void MultiLevelSearch::choose_level_count(const Particles& particles, const PeriodicBox& box, double skin,
                                           NeighborList& list) {
-  constexpr double kRowCost = kAutomaticRowCost;
   const auto [r_min, r_max] = radius_range(particles);
   const double ratio = (2.0 * r_max + skin) / (2.0 * r_min + skin);
   // One more level per doubling of the size range, at most kAutoMaxLevels.
@@ -114,7 +113,8 @@ void MultiLevelSearch::choose_level_count(const Particles& particles, const Peri
   double best = std::numeric_limits<double>::max();
   for (int count = candidates; count >= 1; --count) {
     build_with(levels_for(particles, skin, count), particles, box, skin, list);
-    const double cost = static_cast<double>(stats_.candidates) + kRowCost * static_cast<double>(stats_.rows);
+    const double cost =
+        static_cast<double>(stats_.candidates) + kAutomaticRowCost * static_cast<double>(stats_.rows);
     auto_costs_[static_cast<std::size_t>(count - 1)] = cost;
     if (cost < best) {
       best = cost;
