@@ -436,6 +436,62 @@ TEST(RebuildCriterion, CompressionWithinTheBudgetMissesNoContact) {
   EXPECT_TRUE(criterion.needs_rebuild(particles, deformed(more, 1.0)));
 }
 
+TEST(RebuildCriterion, TheDriftBoundRebuildsAtTheMeasuredStepsWithFewerReads) {
+  // Steps of random drifts and box strains, as a run makes them: the criterion told each step's
+  // largest drift must rebuild exactly when the one that measures every step does.
+  const Config cfg = make_config({"log-linear", 5.0, true}, 1000, 31, 0.3);
+  Particles particles;
+  particles.copy_from_host(cfg.host);
+  RebuildCriterion bounded, measuring;
+  bounded.record_build(particles, cfg.box, cfg.skin);
+  measuring.record_build(particles, cfg.box, cfg.skin);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 1.0);
+  PeriodicBox box = cfg.box;
+  const int steps = 600;
+  int rebuilds = 0;
+  std::vector<Vec3> heading(particles.size());  // each particle keeps its direction, mostly
+  for (auto& e : heading) {
+    e = Vec3{{g(rng), g(rng), g(rng)}};
+    e = (u(rng) / std::sqrt(norm2(e))) * e;
+  }
+  for (int step = 0; step < steps; ++step) {
+    HostParticles h = particles.copy_to_host();
+    const double limit = cfg.skin * 0.01 * u(rng);  // this step's largest drift, at most
+    double drift = 0.0;
+    for (std::size_t i = 0; i < h.position.size(); ++i) {
+      Vec3 wobble{{g(rng), g(rng), g(rng)}};
+      wobble = (0.3 / std::sqrt(norm2(wobble))) * wobble;
+      const Vec3 move = (limit / 1.3) * (heading[i] + wobble);
+      drift = std::max(drift, std::sqrt(norm2(move)));
+      h.position[i] = h.position[i] + move;
+    }
+    particles.copy_from_host(h);
+    PeriodicBox before = box;  // shear-like strain: x, y grow, z shrinks
+    const double rate = 2e-4 * (u(rng) - 0.3);
+    before.strain_rate = Vec3{{rate, 0.5 * rate, -1.5 * rate}};
+    box = deformed(before, 1.0);
+    remap_positions_affine(before, box, particles.position, particles.size());
+    const RebuildCheck a = bounded.check(particles, box, drift);
+    const RebuildCheck b = measuring.check(particles, box);
+    ASSERT_EQ(a.rebuild, b.rebuild) << "step " << step;
+    EXPECT_GE(a.max_displacement, b.max_displacement) << "step " << step;  // a bound, or the same
+    if (a.rebuild) {
+      ++rebuilds;
+      bounded.record_build(particles, box, cfg.skin);
+      measuring.record_build(particles, box, cfg.skin);
+    }
+  }
+  EXPECT_GE(rebuilds, 3);
+  EXPECT_EQ(measuring.measurements(), steps);
+  EXPECT_LT(bounded.measurements(), steps / 2);
+  // An unknown drift (infinite) always measures.
+  const long long before = bounded.measurements();
+  EXPECT_EQ(bounded.check(particles, box).rebuild, measuring.check(particles, box).rebuild);
+  EXPECT_EQ(bounded.measurements(), before + 1);
+}
+
 TEST(RebuildCriterion, FiresOnALargeMoveOrANewParticleCount) {
   const Config cfg = make_config({"log-linear", 5.0, false}, 500, 29);
   Particles particles;

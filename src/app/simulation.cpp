@@ -13,6 +13,7 @@ void Simulation::compute_forces(ForcePass pass) {
 }
 
 void Simulation::setup() {
+  state_.step_drift = std::numeric_limits<double>::infinity();
   for (auto& m : modules_) m->setup(state_);
   for (auto& m : modules_) m->pre_force(state_);
   compute_forces(ForcePass::setup);
@@ -33,9 +34,11 @@ std::int64_t Simulation::run(std::int64_t steps) {
 
     const PeriodicBox next = deformed(state_.box, dt);      // box strain at the current rates
     // half kick, drift, affine remap of the positions into the deformed box: one sweep
-    integrator_.initial_integrate(particles, dt, AffineRemap(state_.box, next));
+    const double speed = integrator_.initial_integrate(particles, dt, AffineRemap(state_.box, next));
     state_.box = next;
+    state_.step_drift = dt * speed;
     for (auto& m : modules_) m->pre_force(state_);         // exchange, neighbor rebuild if needed
+    state_.step_drift = std::numeric_limits<double>::infinity();
     compute_forces(ForcePass::step);                        // contact forces and torques
     integrator_.final_integrate(particles, dt);            // second half kick
     state_.step += 1;

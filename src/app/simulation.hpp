@@ -4,6 +4,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -21,6 +22,9 @@ struct SimulationState {
   double timestep = 0.0;
   std::int64_t step = 0;
   double time = 0.0;
+  //! For pre_force in a step: how far any owned particle drifted in it at most (dt max|v|,
+  //! before the affine remap); infinite everywhere else (unknown).
+  double step_drift = std::numeric_limits<double>::infinity();
   //! The ranks that share this simulation (global measures are summed over them);
   //! MPI_COMM_NULL: this process alone.
   MPI_Comm comm = MPI_COMM_NULL;

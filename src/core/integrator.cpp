@@ -1,5 +1,7 @@
 #include "core/integrator.hpp"
 
+#include <cmath>
+
 namespace polydem {
 
 namespace {
@@ -15,18 +17,25 @@ KOKKOS_INLINE_FUNCTION void half_kick(const Particles& p, int i, double half_dt,
 }
 }  // namespace
 
-void VelocityVerlet::initial_integrate(Particles& p, double dt, const AffineRemap& remap) const {
+double VelocityVerlet::initial_integrate(Particles& p, double dt, const AffineRemap& remap) const {
   const Particles particles = p;
   const Vec3 gravity = settings_.gravity;
   const double half_dt = 0.5 * dt;
-  Kokkos::parallel_for(
-      "polydem::initial_integrate", Kokkos::RangePolicy<ExecSpace>(0, p.size()), KOKKOS_LAMBDA(const int i) {
+  double max_speed2 = 0.0;
+  Kokkos::parallel_reduce(
+      "polydem::initial_integrate", Kokkos::RangePolicy<ExecSpace>(0, p.size()),
+      KOKKOS_LAMBDA(const int i, double& speed2) {
         half_kick(particles, i, half_dt, gravity);
+        const Vec3 v = load3(particles.velocity, i);
         for (int d = 0; d < 3; ++d) {
-          const double drifted = particles.position(i, d) + dt * particles.velocity(i, d);
+          const double drifted = particles.position(i, d) + dt * v[d];
           particles.position(i, d) = remap.changed ? remap(drifted, d) : drifted;
         }
-      });
+        const double v2 = norm2(v);
+        speed2 = v2 > speed2 ? v2 : speed2;
+      },
+      Kokkos::Max<double>(max_speed2));
+  return std::sqrt(max_speed2);
 }
 
 void VelocityVerlet::final_integrate(Particles& p, double dt) const {

@@ -17,10 +17,14 @@ struct IntegratorSettings {
 class VelocityVerlet {
  public:
   explicit VelocityVerlet(IntegratorSettings settings = {}) : settings_(settings) {}
-  void initial_integrate(Particles& particles, double dt) const { initial_integrate(particles, dt, AffineRemap()); }
+  //! Returns the largest speed |v| of the drift (before any remap), so that dt times it bounds
+  //! how far any particle moved (the neighbor rebuild check's cheap bound).
+  double initial_integrate(Particles& particles, double dt) const {
+    return initial_integrate(particles, dt, AffineRemap());
+  }
   //! The first half of the step and then the box's affine remap of every position, in one sweep
   //! over the particles (the same operations as initial_integrate and remap_positions_affine).
-  void initial_integrate(Particles& particles, double dt, const AffineRemap& remap) const;
+  double initial_integrate(Particles& particles, double dt, const AffineRemap& remap) const;
   void final_integrate(Particles& particles, double dt) const;
   const IntegratorSettings& settings() const { return settings_; }
 

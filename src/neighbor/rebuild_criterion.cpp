@@ -2,10 +2,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "neighbor/neighbor_search.hpp"
 
 namespace polydem::neighbor {
+
+namespace {
+//! Absolute slack of the bound: what rounding can add to a measured displacement, which is a
+//! difference of coordinates of size up to the box length (a few ulps of it; 64 to be safe).
+double round_off_margin(const PeriodicBox& box) {
+  const double length = std::max({box.length[0], box.length[1], box.length[2]});
+  return 64.0 * std::numeric_limits<double>::epsilon() * length;
+}
+}  // namespace
 
 void RebuildCriterion::record_build(const Particles& particles, const PeriodicBox& box, double skin) {
   const int n = particles.size();
@@ -17,6 +27,8 @@ void RebuildCriterion::record_build(const Particles& particles, const PeriodicBo
   skin_ = skin;
   max_cutoff_ = largest_cutoff(particles, skin);
   builds_ += 1;
+  displacement_bound_ = round_off_margin(box);
+  bound_box_ = box;
 }
 
 void RebuildCriterion::restore(const RebuildReference& saved) {
@@ -27,9 +39,10 @@ void RebuildCriterion::restore(const RebuildReference& saved) {
   skin_ = saved.skin;
   max_cutoff_ = saved.max_cutoff;
   builds_ = saved.builds;
+  displacement_bound_ = std::numeric_limits<double>::infinity();  // measured at the next check
 }
 
-RebuildCheck RebuildCriterion::check(const Particles& particles, const PeriodicBox& box) const {
+RebuildCheck RebuildCriterion::check(const Particles& particles, const PeriodicBox& box, double drift) {
   RebuildCheck result;
   const int n = particles.size();
   if (builds_ == 0 || reference_position_.extent(0) != static_cast<std::size_t>(n)) return result;
@@ -38,20 +51,42 @@ RebuildCheck RebuildCriterion::check(const Particles& particles, const PeriodicB
   for (int d = 0; d < 3; ++d) stretch = std::min(stretch, box.length[d] / reference_box_.length[d]);
   result.strain_closure = (1.0 - stretch) * max_cutoff_;
 
+  // The bound after this step: u ← s ⊙ (u + drift), with a relative margin for its own round-off.
+  double growth = 1.0;
+  for (int d = 0; d < 3; ++d) growth = std::max(growth, box.length[d] / bound_box_.length[d]);
+  displacement_bound_ = growth * (displacement_bound_ + drift) * (1.0 + 1e-12);
+  bound_box_ = box;
+  if (2.0 * displacement_bound_ + result.strain_closure <= skin_) {  // false for an infinite bound
+    result.max_displacement = displacement_bound_;
+    result.measured = false;
+    result.rebuild = false;
+    return result;
+  }
+  measurements_ += 1;
+
   const VectorView x = particles.position, x0 = reference_position_;
-  const PeriodicBox now = box, then = reference_box_;
+  // Per step: the affine map's factors once (not three divisions per particle), and the
+  // minimum image by the inverse lengths (the same image for every displacement below L/2).
+  Vec3 centre_now, centre_then, scale;
+  for (int d = 0; d < 3; ++d) {
+    centre_now[d] = box.centre(d);
+    centre_then[d] = reference_box_.centre(d);
+    scale[d] = box.length[d] / reference_box_.length[d];
+  }
+  const MinimumImage image(box);
   double max_u2 = 0.0;
   Kokkos::parallel_reduce(
       "neighbor::max_displacement", Kokkos::RangePolicy<ExecSpace>(0, n),
       KOKKOS_LAMBDA(const int i, double& m) {
         Vec3 affine;
-        for (int d = 0; d < 3; ++d)
-          affine[d] = now.centre(d) + (x0(i, d) - then.centre(d)) * (now.length[d] / then.length[d]);
-        m = math::fmax(m, norm2(now.minimum_image(load3(x, i) - affine)));
+        for (int d = 0; d < 3; ++d) affine[d] = centre_now[d] + (x0(i, d) - centre_then[d]) * scale[d];
+        const double u2 = norm2(image(load3(x, i) - affine));
+        m = u2 > m ? u2 : m;
       },
       Kokkos::Max<double>(max_u2));
   result.max_displacement = std::sqrt(max_u2);
   result.rebuild = 2.0 * result.max_displacement + result.strain_closure > skin_;
+  displacement_bound_ = result.max_displacement + round_off_margin(box);
   return result;
 }
 

@@ -11,13 +11,26 @@
 //!     (1 − s) (2 r_max + skin) + 2 max|u| <= skin      (1 − s taken as 0 when the box grows).
 //! That is "no particle moved more than skin/2" when the box is fixed; the strain term spends
 //! the same skin, so the two are combined by adding them, which is conservative.
+//!
+//! Reading every build position each step costs a sweep over memory that nothing else in the
+//! step touches (~8 % of a step at N = 1e5 on one core). So the check first updates an upper
+//! bound B >= max|u| from what the step did: a drift of at most `drift` = dt max|v| per particle,
+//! then the affine remap with stretches s_d, take u ← s ⊙ (u + dt v), so
+//!     B ← max(1, max_d s_d) (B + drift).
+//! Only when 2 B + closure could exceed the skin is max|u| measured (and B reset to it). The
+//! bound carries a margin for round-off, so a rebuild happens at exactly the steps the measured
+//! check alone would give.
+#include <limits>
+
 #include "core/box.hpp"
 #include "core/particles.hpp"
 
 namespace polydem::neighbor {
 
 struct RebuildCheck {
-  double max_displacement = 0.0;  //!< largest non-affine displacement since the build (m)
+  //! largest non-affine displacement since the build (m); an upper bound of it when not `measured`
+  double max_displacement = 0.0;
+  bool measured = true;           //!< max_displacement measured from the positions
   double strain_closure = 0.0;    //!< (1 − s) (2 r_max + skin): largest affine closing (m)
   bool rebuild = true;            //!< 2 max_displacement + strain_closure > skin
 };
@@ -36,12 +49,17 @@ class RebuildCriterion {
   //! Stores the reference state right after a build (after any permutation of the particles).
   void record_build(const Particles& particles, const PeriodicBox& box, double skin);
   //! Whether the list built at the last record_build can miss a contact now. Always true before
-  //! the first build or when the particle count changed.
-  RebuildCheck check(const Particles& particles, const PeriodicBox& box) const;
-  bool needs_rebuild(const Particles& particles, const PeriodicBox& box) const {
-    return check(particles, box).rebuild;
+  //! the first build or when the particle count changed. `drift`: an upper bound of how far any
+  //! particle moved since the previous check, before the box's affine remap (dt max|v| of the
+  //! one step between them); infinite (unknown) makes the check measure.
+  RebuildCheck check(const Particles& particles, const PeriodicBox& box,
+                     double drift = std::numeric_limits<double>::infinity());
+  bool needs_rebuild(const Particles& particles, const PeriodicBox& box,
+                     double drift = std::numeric_limits<double>::infinity()) {
+    return check(particles, box, drift).rebuild;
   }
   long long builds() const { return builds_; }  //!< record_build calls (the rebuild count)
+  long long measurements() const { return measurements_; }  //!< checks that read the positions
 
   //! What was recorded at the last build (the position View is shared, not copied).
   RebuildReference reference() const {
@@ -56,6 +74,9 @@ class RebuildCriterion {
   double skin_ = 0.0;
   double max_cutoff_ = 0.0;
   long long builds_ = 0;
+  double displacement_bound_ = std::numeric_limits<double>::infinity();  //!< B, at bound_box_
+  PeriodicBox bound_box_;
+  long long measurements_ = 0;
 };
 
 }  // namespace polydem::neighbor

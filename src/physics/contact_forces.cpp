@@ -166,8 +166,10 @@ struct ContactLanes {
   // Each array one cache line longer than the chunk: arrays 2 KiB apart would all map to the
   // same L1 sets, and the lane loop touches all of them at the same index.
   static constexpr int kStride = kSlots + 8;
-  int row[kStride];         //!< in: the particle i whose row holds the slot
-  int in_contact[kStride];  //!< out: δ > 0
+  int row[kStride];  //!< in: the particle i whose row holds the slot
+  //! out: what the slot's pair does, +0 for a slot out of contact (so that the sums in slot
+  //! order add it without a branch: a sum that starts at +0 never becomes −0, and adding +0
+  //! to anything else changes no bit)
   double force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
 };
 
@@ -177,12 +179,30 @@ namespace {
 //! first + m: the operations of contact_kinematics() and hertz_mindlin(), lane by lane, so the
 //! same bits as the device pass's row loop. Lanes out of contact compute values nobody reads
 //! (no branch, so that the loop vectorises; no floating-point trap is enabled).
+//! What the lane pass reads and writes, as views that keep no reference count: built once per
+//! pass, they are copied per chunk for free (a counted view copy is an atomic increment and
+//! decrement, ~1 % of a step when made per chunk).
+template <class T>
+using Untracked = Kokkos::View<T, MemSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>>;
+struct LaneViews {
+  Untracked<const double* [3]> position, velocity, spin;
+  Untracked<const double*> radius, mass;
+  Untracked<const int*> offsets, neighbors;
+  Untracked<double* [3]> history, slot_force, force, torque;
+  LaneViews(const Particles& p, const neighbor::NeighborList& list, const SlotVectorView& history_,
+            const SlotVectorView& slot_force_)
+      : position(p.position), velocity(p.velocity), spin(p.angular_velocity), radius(p.radius), mass(p.mass),
+        offsets(list.offsets), neighbors(list.neighbors), history(history_), slot_force(slot_force_),
+        force(p.force), torque(p.torque) {}
+};
+
 template <bool advance_history>
-void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, const PeriodicBox& box,
-                          const MinimumImage& image, const IndexView& neighbors, const SlotVectorView& history,
-                          const SlotVectorView& slot_force, double dt, int first, int count, ContactLanes& l) {
-  const VectorView position = p.position, velocity = p.velocity, spin = p.angular_velocity;
-  const ScalarView radius = p.radius, mass = p.mass;
+void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
+                          const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
+  const auto position = v.position, velocity = v.velocity, spin = v.spin;
+  const auto radius = v.radius, mass = v.mass;
+  const auto neighbors = v.neighbors;
+  const auto history = v.history, slot_force = v.slot_force;
 #pragma GCC ivdep
   for (int m = 0; m < count; ++m) {
     const int s = first + m, i = l.row[m], j = neighbors(s);
@@ -190,7 +210,6 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, 
     const double distance2 = norm2(branch);
     const double radius_sum = radius(i) + radius(j);
     const bool touching = distance2 < radius_sum * radius_sum;
-    l.in_contact[m] = touching;
     ContactKinematics c;
     c.distance = math::sqrt(distance2);
     c.normal = (1.0 / c.distance) * branch;
@@ -215,52 +234,49 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const Particles& p, 
     slot_force(s, 0) = touching ? r.force_on_i[0] : 0.0;
     slot_force(s, 1) = touching ? r.force_on_i[1] : 0.0;
     slot_force(s, 2) = touching ? r.force_on_i[2] : 0.0;
-    l.force_on_i[0][m] = r.force_on_i[0];
-    l.force_on_i[1][m] = r.force_on_i[1];
-    l.force_on_i[2][m] = r.force_on_i[2];
-    l.torque_on_i[0][m] = r.torque_on_i[0];
-    l.torque_on_i[1][m] = r.torque_on_i[1];
-    l.torque_on_i[2][m] = r.torque_on_i[2];
-    l.torque_on_j[0][m] = r.torque_on_j[0];
-    l.torque_on_j[1][m] = r.torque_on_j[1];
-    l.torque_on_j[2][m] = r.torque_on_j[2];
+    l.force_on_i[0][m] = touching ? r.force_on_i[0] : 0.0;
+    l.force_on_i[1][m] = touching ? r.force_on_i[1] : 0.0;
+    l.force_on_i[2][m] = touching ? r.force_on_i[2] : 0.0;
+    l.torque_on_i[0][m] = touching ? r.torque_on_i[0] : 0.0;
+    l.torque_on_i[1][m] = touching ? r.torque_on_i[1] : 0.0;
+    l.torque_on_i[2][m] = touching ? r.torque_on_i[2] : 0.0;
+    l.torque_on_j[0][m] = touching ? r.torque_on_j[0] : 0.0;
+    l.torque_on_j[1][m] = touching ? r.torque_on_j[1] : 0.0;
+    l.torque_on_j[2][m] = touching ? r.torque_on_j[2] : 0.0;
   }
 }
 
-//! What the host lane pass does with the partner's share of a contact (slot s, partner j,
-//! lane m): add it to j's partner sum at once (one thread), or store it per slot for the gather.
+//! What the host lane pass does with the partner's share of a slot's pair (slot s, partner j,
+//! lane m; +0 out of contact): add it to j's partner sum at once (one thread), or store it per
+//! slot for the gather (+0 out of contact, as the device pass stores).
 struct PartnerSums {
-  Kokkos::View<double* [6], MemSpace> sums;
-  void contact(int, int j, const ContactLanes& l, int m) const {
+  Untracked<double* [6]> sums;
+  void operator()(int, int j, const ContactLanes& l, int m) const {
     for (int d = 0; d < 3; ++d) {
       sums(j, d) = sums(j, d) - l.force_on_i[d][m];
       sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][m];
     }
   }
-  // The gather's "+ 0" on j's torque sum for a slot out of contact is not repeated: a sum
-  // that starts at +0 never becomes −0, so adding +0 changes no bit.
-  void release(int) const {}
 };
 
 struct SlotTorques {
-  SlotVectorView torque_on_j;
-  void contact(int s, int, const ContactLanes& l, int m) const {
+  Untracked<double* [3]> torque_on_j;
+  void operator()(int s, int, const ContactLanes& l, int m) const {
     for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][m];
   }
-  void release(int s) const { store3(torque_on_j, s, Vec3{{0.0, 0.0, 0.0}}); }
 };
 
 //! The host pass over rows [row_begin, row_end), in chunks of list slots: (1) candidate test,
 //! contact law and the stores of history and slot force for every slot of the chunk as one
 //! vector loop (a slot out of contact is released: +0, as the device pass writes); (2) in slot
 //! order, each row's sum added to its particle and the partner's share handed to `partner`.
-//! The additions of the device pass, in its order: the same bits.
+//! The additions of the device pass, in its order (plus +0 for the slots out of contact, which
+//! changes no bit): the same bits.
 template <class Partner>
-void lane_pass(const HertzMindlinParams& params, const Particles& p, const PeriodicBox& box,
-               const neighbor::NeighborList& list, const SlotVectorView& history, const SlotVectorView& slot_force,
-               double dt, bool advance_history, int row_begin, int row_end, ContactLanes& l, const Partner& partner) {
-  const IndexView offsets = list.offsets, neighbors = list.neighbors;
-  const VectorView force = p.force, torque = p.torque;
+void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box, double dt,
+               bool advance_history, int row_begin, int row_end, ContactLanes& l, const Partner& partner) {
+  const auto offsets = v.offsets, neighbors = v.neighbors;
+  const auto force = v.force, torque = v.torque;
   const MinimumImage image(box);
   int row = row_begin;  // the row being summed, and its sums so far
   Vec3 force_i{{0.0, 0.0, 0.0}}, torque_i{{0.0, 0.0, 0.0}};
@@ -273,30 +289,32 @@ void lane_pass(const HertzMindlinParams& params, const Particles& p, const Perio
     torque_i = Vec3{{0.0, 0.0, 0.0}};
     ++row;
   };
-  int lane_row = row_begin;
+  int lane_row = row_begin;  // the row of the chunk's first slot
   const int slot_end = offsets(row_end);
   for (int first = offsets(row_begin); first < slot_end; first += ContactLanes::kSlots) {
     const int count = slot_end - first < ContactLanes::kSlots ? slot_end - first : ContactLanes::kSlots;
-    for (int m = 0; m < count; ++m) {
-      while (offsets(lane_row + 1) <= first + m) ++lane_row;
-      l.row[m] = lane_row;
+    const int chunk_end = first + count;
+    // Each lane's row, a row's run of slots at a time.
+    for (int s = first; s < chunk_end; ++lane_row) {
+      const int run_end = offsets(lane_row + 1) < chunk_end ? offsets(lane_row + 1) : chunk_end;
+      for (; s < run_end; ++s) l.row[s - first] = lane_row;
     }
+    --lane_row;  // the last row seen may go on into the next chunk
     if (advance_history)
-      contact_law_on_lanes<true>(params, p, box, image, neighbors, history, slot_force, dt, first, count, l);
+      contact_law_on_lanes<true>(params, v, box, image, dt, first, count, l);
     else
-      contact_law_on_lanes<false>(params, p, box, image, neighbors, history, slot_force, dt, first, count, l);
-    for (int m = 0; m < count; ++m) {
-      const int s = first + m;
-      if (!l.in_contact[m]) {
-        partner.release(s);
-        continue;
-      }
+      contact_law_on_lanes<false>(params, v, box, image, dt, first, count, l);
+    for (int s = first; s < chunk_end;) {
       while (offsets(row + 1) <= s) finish_row();
-      for (int d = 0; d < 3; ++d) {
-        force_i[d] = force_i[d] + l.force_on_i[d][m];
-        torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
+      const int run_end = offsets(row + 1) < chunk_end ? offsets(row + 1) : chunk_end;
+      for (; s < run_end; ++s) {
+        const int m = s - first;
+        for (int d = 0; d < 3; ++d) {
+          force_i[d] = force_i[d] + l.force_on_i[d][m];
+          torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
+        }
+        partner(s, neighbors(s), l, m);
       }
-      partner.contact(s, neighbors(s), l, m);
     }
   }
   while (row < row_end) finish_row();
@@ -314,7 +332,7 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
   for (int i = 0; i < rows; ++i)
     for (int d = 0; d < 6; ++d) partner(i, d) = 0.0;
   if (!lanes_) lanes_ = std::make_shared<ContactLanes>();
-  lane_pass(params_, p, box, list_, history_, slot_force_, dt, advance_history, 0, rows, *lanes_,
+  lane_pass(params_, LaneViews(p, list_, history_, slot_force_), box, dt, advance_history, 0, rows, *lanes_,
             PartnerSums{partner});
   const VectorView force = p.force, torque = p.torque;
   for (int j = 0; j < rows; ++j)
@@ -337,17 +355,14 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
     const int rows = list_.count;
     const int blocks = (rows + kRowsPerBlock - 1) / kRowsPerBlock;
     const HertzMindlinParams params = params_;
-    const neighbor::NeighborList list = list_;
-    const SlotVectorView history = history_, slot_force = slot_force_;
+    const LaneViews views(p, list_, history_, slot_force_);
     const SlotTorques partner{slot_torque_j_};
-    const Particles particles = p;
     Kokkos::parallel_for(
         "polydem::hertz_mindlin_lanes", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, blocks),
         [=](const int b) {
           ContactLanes lanes;  // 27 KB on this thread's stack
           const int row_end = (b + 1) * kRowsPerBlock < rows ? (b + 1) * kRowsPerBlock : rows;
-          lane_pass(params, particles, box, list, history, slot_force, dt, advance_history, b * kRowsPerBlock,
-                    row_end, lanes, partner);
+          lane_pass(params, views, box, dt, advance_history, b * kRowsPerBlock, row_end, lanes, partner);
         });
     gather_partner_shares(p);
     return;
