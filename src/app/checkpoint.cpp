@@ -52,15 +52,17 @@ std::vector<Vec3> unflatten(const std::vector<double>& v) {
     for (int d = 0; d < 3; ++d) out[i][d] = v[3 * i + d];
   return out;
 }
-std::vector<double> to_host_rows(const VectorView& view) {
+template <class View>
+std::vector<double> to_host_rows(const View& view) {
   const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
   std::vector<double> out(3 * host.extent(0));
   for (std::size_t k = 0; k < host.extent(0); ++k)
     for (int d = 0; d < 3; ++d) out[3 * k + d] = host(k, d);
   return out;
 }
-VectorView to_device_rows(const std::vector<double>& rows, const std::string& label) {
-  VectorView view(label, rows.size() / 3);
+template <class View = VectorView>
+View to_device_rows(const std::vector<double>& rows, const std::string& label) {
+  View view(label, rows.size() / 3);
   const auto host = Kokkos::create_mirror_view(view);
   for (std::size_t k = 0; k < host.extent(0); ++k)
     for (int d = 0; d < 3; ++d) host(k, d) = rows[3 * k + d];
@@ -409,7 +411,7 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     c.friction = h5::read_double_attribute(f, root, "friction");
     c.list.offsets = to_device(a.offsets, "neighbor::offsets");
     c.list.neighbors = to_device(a.neighbors, "neighbor::neighbors");
-    c.tangential_history = to_device_rows(a.history, "tangential_history");
+    c.tangential_history = to_device_rows<physics::SlotVectorView>(a.history, "tangential_history");
     c.rebuild.position = to_device_rows(a.reference_position, "neighbor::reference_position");
     c.rank_counts = a.rank_counts;
     c.rank_levels = a.rank_levels;

@@ -182,13 +182,15 @@ namespace {
 //! What the lane pass reads and writes, as views that keep no reference count: built once per
 //! pass, they are copied per chunk for free (a counted view copy is an atomic increment and
 //! decrement, ~1 % of a step when made per chunk).
-template <class T>
-using Untracked = Kokkos::View<T, MemSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>>;
+template <class T, class Layout = typename VectorView::array_layout>
+using Untracked = Kokkos::View<T, Layout, MemSpace, Kokkos::MemoryTraits<Kokkos::Unmanaged>>;
+using UntrackedSlots = Untracked<double* [3], SlotVectorView::array_layout>;
 struct LaneViews {
   Untracked<const double* [3]> position, velocity, spin;
   Untracked<const double*> radius, mass;
   Untracked<const int*> offsets, neighbors;
-  Untracked<double* [3]> history, slot_force, force, torque;
+  UntrackedSlots history, slot_force;
+  Untracked<double* [3]> force, torque;
   LaneViews(const Particles& p, const neighbor::NeighborList& list, const SlotVectorView& history_,
             const SlotVectorView& slot_force_)
       : position(p.position), velocity(p.velocity), spin(p.angular_velocity), radius(p.radius), mass(p.mass),
@@ -260,7 +262,7 @@ struct PartnerSums {
 };
 
 struct SlotTorques {
-  Untracked<double* [3]> torque_on_j;
+  UntrackedSlots torque_on_j;
   void operator()(int s, int, const ContactLanes& l, int m) const {
     for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][m];
   }

@@ -26,7 +26,9 @@
 
 namespace polydem::physics {
 
-using SlotVectorView = Kokkos::View<double* [3], MemSpace>;
+//! Per-slot vectors component by component (LayoutLeft: each component contiguous over the
+//! slots), so that the host pass loads and stores a chunk of them as whole vectors.
+using SlotVectorView = Kokkos::View<double* [3], Kokkos::LayoutLeft, MemSpace>;
 
 //! What a scan of the current contacts finds (for the safety check and thermo).
 struct ContactCheck {
