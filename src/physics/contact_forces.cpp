@@ -160,7 +160,7 @@ Assembly ContactForces::assembly_in_use() const {
 }
 
 //! The host pass's scratch: one lane per list slot of a chunk of the list, structure of arrays,
-//! so that the candidate test and the contact law run as one vector loop over the chunk.
+//! so that the candidate test and the contact law run as vector loops over the chunk.
 struct ContactLanes {
   static constexpr int kSlots = 256;  //!< list slots per chunk (the lanes stay in L1 and L2)
   // Each array one cache line longer than the chunk: arrays 2 KiB apart would all map to the
@@ -171,14 +171,13 @@ struct ContactLanes {
   //! order add it without a branch: a sum that starts at +0 never becomes −0, and adding +0
   //! to anything else changes no bit)
   double force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
+  int touching[kStride];                        //!< the candidate test: δ > 0
+  double branch[3][kStride], distance2[kStride];  //!< its minimum image x_i − x_j, squared norm
+  int contact_slot[kStride];                    //!< the slots in contact (lane m), packed
 };
 
 namespace {
 
-//! The candidate test and the contact law for slots [first, first + count), lane m = slot
-//! first + m: the operations of contact_kinematics() and hertz_mindlin(), lane by lane, so the
-//! same bits as the device pass's row loop. Lanes out of contact compute values nobody reads
-//! (no branch, so that the loop vectorises; no floating-point trap is enabled).
 //! What the lane pass reads and writes, as views that keep no reference count: built once per
 //! pass, they are copied per chunk for free (a counted view copy is an atomic increment and
 //! decrement, ~1 % of a step when made per chunk).
@@ -198,22 +197,50 @@ struct LaneViews {
         force(p.force), torque(p.torque) {}
 };
 
+//! The candidate test and the contact law for slots [first, first + count): the operations of
+//! contact_kinematics() and hertz_mindlin(), pair by pair, so the same bits as the device pass's
+//! row loop. (1) The test, one vector loop over the slots (lane m = slot first + m); (2) the
+//! slots in contact packed, in slot order; (3) the law, one vector loop over them (no lane
+//! spent on a slot out of contact: in a list with a skin many are, 2 % to 57 % in the
+//! step_bench packings; and two shorter loops spill fewer registers than one: the packed pass
+//! was 5 to 16 % faster than one loop over every slot, even at 98 % in contact); (4) the slots
+//! out of contact get +0 for history and force (the spring released), as the device pass writes.
 template <bool advance_history>
 void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
-                          const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
+                       const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
   const auto position = v.position, velocity = v.velocity, spin = v.spin;
   const auto radius = v.radius, mass = v.mass;
   const auto neighbors = v.neighbors;
   const auto history = v.history, slot_force = v.slot_force;
 #pragma GCC ivdep
   for (int m = 0; m < count; ++m) {
-    const int s = first + m, i = l.row[m], j = neighbors(s);
+    const int i = l.row[m], j = neighbors(first + m);
     const Vec3 branch = image(load3(position, i) - load3(position, j));
     const double distance2 = norm2(branch);
     const double radius_sum = radius(i) + radius(j);
-    const bool touching = distance2 < radius_sum * radius_sum;
+    l.touching[m] = distance2 < radius_sum * radius_sum;
+    l.branch[0][m] = branch[0];
+    l.branch[1][m] = branch[1];
+    l.branch[2][m] = branch[2];
+    l.distance2[m] = distance2;
+    for (int d = 0; d < 3; ++d) {
+      l.force_on_i[d][m] = 0.0;
+      l.torque_on_i[d][m] = 0.0;
+      l.torque_on_j[d][m] = 0.0;
+    }
+  }
+  int contacts = 0;
+  for (int m = 0; m < count; ++m) {  // packing without a branch
+    l.contact_slot[contacts] = m;
+    contacts += l.touching[m];
+  }
+#pragma GCC ivdep
+  for (int t = 0; t < contacts; ++t) {
+    const int m = l.contact_slot[t], s = first + m, i = l.row[m], j = neighbors(s);
+    const Vec3 branch{{l.branch[0][m], l.branch[1][m], l.branch[2][m]}};
+    const double radius_sum = radius(i) + radius(j);
     ContactKinematics c;
-    c.distance = math::sqrt(distance2);
+    c.distance = math::sqrt(l.distance2[m]);
     c.normal = (1.0 / c.distance) * branch;
     c.overlap = radius_sum - c.distance;
     c.radius_i = radius(i);
@@ -225,26 +252,31 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, 
     c.angular_velocity_j = load3(spin, j);
     Vec3 displacement = load3(history, s);
     const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
-    // The slot's history and force, stored for every lane (+0 out of contact: the spring is
-    // released), then the lane outputs. Written out: GCC leaves an inner loop over d here
-    // unrolled too late to vectorise the lanes.
     if (advance_history) {
-      history(s, 0) = touching ? displacement[0] : 0.0;
-      history(s, 1) = touching ? displacement[1] : 0.0;
-      history(s, 2) = touching ? displacement[2] : 0.0;
+      history(s, 0) = displacement[0];
+      history(s, 1) = displacement[1];
+      history(s, 2) = displacement[2];
     }
-    slot_force(s, 0) = touching ? r.force_on_i[0] : 0.0;
-    slot_force(s, 1) = touching ? r.force_on_i[1] : 0.0;
-    slot_force(s, 2) = touching ? r.force_on_i[2] : 0.0;
-    l.force_on_i[0][m] = touching ? r.force_on_i[0] : 0.0;
-    l.force_on_i[1][m] = touching ? r.force_on_i[1] : 0.0;
-    l.force_on_i[2][m] = touching ? r.force_on_i[2] : 0.0;
-    l.torque_on_i[0][m] = touching ? r.torque_on_i[0] : 0.0;
-    l.torque_on_i[1][m] = touching ? r.torque_on_i[1] : 0.0;
-    l.torque_on_i[2][m] = touching ? r.torque_on_i[2] : 0.0;
-    l.torque_on_j[0][m] = touching ? r.torque_on_j[0] : 0.0;
-    l.torque_on_j[1][m] = touching ? r.torque_on_j[1] : 0.0;
-    l.torque_on_j[2][m] = touching ? r.torque_on_j[2] : 0.0;
+    slot_force(s, 0) = r.force_on_i[0];
+    slot_force(s, 1) = r.force_on_i[1];
+    slot_force(s, 2) = r.force_on_i[2];
+    l.force_on_i[0][m] = r.force_on_i[0];
+    l.force_on_i[1][m] = r.force_on_i[1];
+    l.force_on_i[2][m] = r.force_on_i[2];
+    l.torque_on_i[0][m] = r.torque_on_i[0];
+    l.torque_on_i[1][m] = r.torque_on_i[1];
+    l.torque_on_i[2][m] = r.torque_on_i[2];
+    l.torque_on_j[0][m] = r.torque_on_j[0];
+    l.torque_on_j[1][m] = r.torque_on_j[1];
+    l.torque_on_j[2][m] = r.torque_on_j[2];
+  }
+#pragma GCC ivdep
+  for (int m = 0; m < count; ++m) {  // the slots out of contact: springs released, no force
+    const bool touching = l.touching[m];
+    for (int d = 0; d < 3; ++d) {
+      if (advance_history) history(first + m, d) = touching ? history(first + m, d) : 0.0;
+      slot_force(first + m, d) = touching ? slot_force(first + m, d) : 0.0;
+    }
   }
 }
 
@@ -362,7 +394,7 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
     Kokkos::parallel_for(
         "polydem::hertz_mindlin_lanes", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, blocks),
         [=](const int b) {
-          ContactLanes lanes;  // 27 KB on this thread's stack
+          ContactLanes lanes;  // 40 KB on this thread's stack
           const int row_end = (b + 1) * kRowsPerBlock < rows ? (b + 1) * kRowsPerBlock : rows;
           lane_pass(params, views, box, dt, advance_history, b * kRowsPerBlock, row_end, lanes, partner);
         });

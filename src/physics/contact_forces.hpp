@@ -12,10 +12,11 @@
 //! the same order as the gather, so the same bits, without the per-slot partner torque, the
 //! transposed gather and the second sweep over the list (Assembly::serial; automatic picks it).
 //!
-//! On the host both run the contact law as a vector loop (AVX2/AVX-512 with POLYDEM_HOST_ARCH):
-//! a chunk of list slots at a time, candidate test and law for every slot of the chunk in
-//! structure-of-arrays lanes, then the stores and sums in slot order (the lane pass). The device
-//! pass branches per pair instead; all paths do the same operations per pair, so the same bits.
+//! On the host both run the contact law in vector loops (AVX2/AVX-512 with POLYDEM_HOST_ARCH):
+//! a chunk of list slots at a time, the candidate test for every slot of the chunk, then the law
+//! for its slots in contact, packed, in structure-of-arrays lanes, then the sums in slot order
+//! (the lane pass). The device pass branches per pair instead; all paths do the same operations
+//! per pair, so the same bits.
 #include <memory>
 
 #include "core/box.hpp"
