@@ -8,7 +8,11 @@ Simulation::Simulation(SimulationState state, IntegratorSettings integrator)
 void Simulation::add_module(std::shared_ptr<StepModule> module) { modules_.push_back(std::move(module)); }
 
 void Simulation::compute_forces(ForcePass pass) {
-  state_.particles.zero_forces();
+  // In a step the first sweep (initial_integrate) has cleared the owned particles' forces.
+  if (pass == ForcePass::step)
+    state_.particles.zero_ghost_forces();
+  else
+    state_.particles.zero_forces();
   for (auto& m : modules_) m->compute_forces(state_, pass);
 }
 

@@ -30,6 +30,8 @@ double VelocityVerlet::initial_integrate(Particles& p, double dt, const AffineRe
         for (int d = 0; d < 3; ++d) {
           const double drifted = particles.position(i, d) + dt * v[d];
           particles.position(i, d) = remap.changed ? remap(drifted, d) : drifted;
+          particles.force(i, d) = 0.0;  // spent: the next force pass adds into zero
+          particles.torque(i, d) = 0.0;
         }
         const double v2 = norm2(v);
         speed2 = v2 > speed2 ? v2 : speed2;

@@ -1,7 +1,8 @@
 #pragma once
 //! Velocity-Verlet for the translation and rotation of spheres (LAMMPS nve/sphere):
-//!   initial_integrate: v += dt/2 (F/m + g);  x += dt v;  ω += dt/2 T/I
-//!   (forces are recomputed)
+//!   initial_integrate: v += dt/2 (F/m + g);  x += dt v;  ω += dt/2 T/I;  F = T = 0
+//!   (forces are recomputed: they are cleared in this sweep, one sweep over memory fewer than
+//!   a separate clear; ghosts, which this does not touch, are cleared by the caller)
 //!   final_integrate:   v += dt/2 (F/m + g);  ω += dt/2 T/I
 //! Frozen particles keep their prescribed v and ω and still move by v. Orientation is not
 //! tracked: spheres are isotropic.

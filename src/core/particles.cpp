@@ -102,17 +102,23 @@ void Particles::reallocate(int count) {
   }
 }
 
-void Particles::zero_forces() {
-  auto f = force;
-  auto t = torque;
+namespace {
+void zero_rows(const VectorView& force, const VectorView& torque, int begin, int end) {
+  if (end <= begin) return;
+  const VectorView f = force, t = torque;
   Kokkos::parallel_for(
-      "polydem::zero_forces", Kokkos::RangePolicy<ExecSpace>(0, count_ + ghosts_), KOKKOS_LAMBDA(const int i) {
+      "polydem::zero_forces", Kokkos::RangePolicy<ExecSpace>(begin, end), KOKKOS_LAMBDA(const int i) {
         for (int d = 0; d < 3; ++d) {
           f(i, d) = 0.0;
           t(i, d) = 0.0;
         }
       });
 }
+}  // namespace
+
+void Particles::zero_forces() { zero_rows(force, torque, 0, count_ + ghosts_); }
+
+void Particles::zero_ghost_forces() { zero_rows(force, torque, count_, count_ + ghosts_); }
 
 namespace {
 template <class DeviceView, class Value>

@@ -54,6 +54,8 @@ class Particles {
   //! Zero force and torque of owned particles and ghosts (ghosts collect pair forces that the
   //! reverse communication returns to their owners).
   void zero_forces();
+  //! Zero force and torque of the ghosts only (the step's first sweep clears the owned ones).
+  void zero_ghost_forces();
 
   void copy_from_host(const HostParticles& host);
   HostParticles copy_to_host() const;

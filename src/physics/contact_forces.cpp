@@ -362,9 +362,8 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
   const int rows = list_.count;
   if (static_cast<int>(partner_sums_.extent(0)) < rows)
     partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
+  // partner_sums_ is all zero between passes (allocated so; the last loop clears what it adds).
   const auto partner = partner_sums_;
-  for (int i = 0; i < rows; ++i)
-    for (int d = 0; d < 6; ++d) partner(i, d) = 0.0;
   if (!lanes_) lanes_ = std::make_shared<ContactLanes>();
   lane_pass(params_, LaneViews(p, list_, history_, slot_force_), box, dt, advance_history, 0, rows, *lanes_,
             PartnerSums{partner});
@@ -373,6 +372,8 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
     for (int d = 0; d < 3; ++d) {
       force(j, d) += partner(j, d);
       torque(j, d) += partner(j, 3 + d);
+      partner(j, d) = 0.0;
+      partner(j, 3 + d) = 0.0;
     }
 }
 
