@@ -150,6 +150,15 @@ void ContactForces::install_list(const neighbor::NeighborList& list, const SlotV
   const Groups reverse = group_by_key(list.neighbors, pairs, list.count);
   reverse_offsets_ = reverse.start;
   reverse_slots_ = reverse.member;
+
+  // The row of every slot, for the host pass's lanes (one contiguous load per slot instead of
+  // finding row ends: runs of ~4 slots cost a branch or two each, ~7 % of a step).
+  slot_row_ = IndexView(Kokkos::ViewAllocateWithoutInitializing("slot_row"), pairs);
+  const IndexView offsets = list.offsets, slot_row = slot_row_;
+  Kokkos::parallel_for(
+      "polydem::slot_rows", Kokkos::RangePolicy<ExecSpace>(0, list.count), KOKKOS_LAMBDA(const int i) {
+        for (int s = offsets(i); s < offsets(i + 1); ++s) slot_row(s) = i;
+      });
 }
 
 Assembly ContactForces::assembly_in_use() const {
@@ -166,7 +175,6 @@ struct ContactLanes {
   // Each array one cache line longer than the chunk: arrays 2 KiB apart would all map to the
   // same L1 sets, and the lane loop touches all of them at the same index.
   static constexpr int kStride = kSlots + 8;
-  int row[kStride];  //!< in: the particle i whose row holds the slot
   //! out: what the slot's pair does, +0 for a slot out of contact (so that the sums in slot
   //! order add it without a branch: a sum that starts at +0 never becomes −0, and adding +0
   //! to anything else changes no bit)
@@ -187,14 +195,14 @@ using UntrackedSlots = Untracked<double* [3], SlotVectorView::array_layout>;
 struct LaneViews {
   Untracked<const double* [3]> position, velocity, spin;
   Untracked<const double*> radius, mass;
-  Untracked<const int*> offsets, neighbors;
+  Untracked<const int*> offsets, neighbors, slot_row;
   UntrackedSlots history, slot_force;
   Untracked<double* [3]> force, torque;
-  LaneViews(const Particles& p, const neighbor::NeighborList& list, const SlotVectorView& history_,
-            const SlotVectorView& slot_force_)
+  LaneViews(const Particles& p, const neighbor::NeighborList& list, const IndexView& slot_row_,
+            const SlotVectorView& history_, const SlotVectorView& slot_force_)
       : position(p.position), velocity(p.velocity), spin(p.angular_velocity), radius(p.radius), mass(p.mass),
-        offsets(list.offsets), neighbors(list.neighbors), history(history_), slot_force(slot_force_),
-        force(p.force), torque(p.torque) {}
+        offsets(list.offsets), neighbors(list.neighbors), slot_row(slot_row_), history(history_),
+        slot_force(slot_force_), force(p.force), torque(p.torque) {}
 };
 
 //! The candidate test and the contact law for slots [first, first + count): the operations of
@@ -210,11 +218,11 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, 
                        const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
   const auto position = v.position, velocity = v.velocity, spin = v.spin;
   const auto radius = v.radius, mass = v.mass;
-  const auto neighbors = v.neighbors;
+  const auto neighbors = v.neighbors, slot_row = v.slot_row;
   const auto history = v.history, slot_force = v.slot_force;
 #pragma GCC ivdep
   for (int m = 0; m < count; ++m) {
-    const int i = l.row[m], j = neighbors(first + m);
+    const int i = slot_row(first + m), j = neighbors(first + m);
     const Vec3 branch = image(load3(position, i) - load3(position, j));
     const double distance2 = norm2(branch);
     const double radius_sum = radius(i) + radius(j);
@@ -236,7 +244,7 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, 
   }
 #pragma GCC ivdep
   for (int t = 0; t < contacts; ++t) {
-    const int m = l.contact_slot[t], s = first + m, i = l.row[m], j = neighbors(s);
+    const int m = l.contact_slot[t], s = first + m, i = slot_row(s), j = neighbors(s);
     const Vec3 branch{{l.branch[0][m], l.branch[1][m], l.branch[2][m]}};
     const double radius_sum = radius(i) + radius(j);
     ContactKinematics c;
@@ -323,17 +331,10 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
     torque_i = Vec3{{0.0, 0.0, 0.0}};
     ++row;
   };
-  int lane_row = row_begin;  // the row of the chunk's first slot
   const int slot_end = offsets(row_end);
   for (int first = offsets(row_begin); first < slot_end; first += ContactLanes::kSlots) {
     const int count = slot_end - first < ContactLanes::kSlots ? slot_end - first : ContactLanes::kSlots;
     const int chunk_end = first + count;
-    // Each lane's row, a row's run of slots at a time.
-    for (int s = first; s < chunk_end; ++lane_row) {
-      const int run_end = offsets(lane_row + 1) < chunk_end ? offsets(lane_row + 1) : chunk_end;
-      for (; s < run_end; ++s) l.row[s - first] = lane_row;
-    }
-    --lane_row;  // the last row seen may go on into the next chunk
     if (advance_history)
       contact_law_on_lanes<true>(params, v, box, image, dt, first, count, l);
     else
@@ -365,8 +366,8 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
   // partner_sums_ is all zero between passes (allocated so; the last loop clears what it adds).
   const auto partner = partner_sums_;
   if (!lanes_) lanes_ = std::make_shared<ContactLanes>();
-  lane_pass(params_, LaneViews(p, list_, history_, slot_force_), box, dt, advance_history, 0, rows, *lanes_,
-            PartnerSums{partner});
+  lane_pass(params_, LaneViews(p, list_, slot_row_, history_, slot_force_), box, dt, advance_history, 0, rows,
+            *lanes_, PartnerSums{partner});
   const VectorView force = p.force, torque = p.torque;
   for (int j = 0; j < rows; ++j)
     for (int d = 0; d < 3; ++d) {
@@ -390,7 +391,7 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
     const int rows = list_.count;
     const int blocks = (rows + kRowsPerBlock - 1) / kRowsPerBlock;
     const HertzMindlinParams params = params_;
-    const LaneViews views(p, list_, history_, slot_force_);
+    const LaneViews views(p, list_, slot_row_, history_, slot_force_);
     const SlotTorques partner{slot_torque_j_};
     Kokkos::parallel_for(
         "polydem::hertz_mindlin_lanes", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, blocks),

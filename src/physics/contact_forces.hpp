@@ -133,6 +133,7 @@ class ContactForces {
   Kokkos::View<double* [6], MemSpace> partner_sums_;  //!< serial assembly: force and torque on each j
   std::shared_ptr<ContactLanes> lanes_;                //!< serial assembly: scratch (copies share it)
   Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
+  Kokkos::View<int*, MemSpace> slot_row_;                          //!< the row i of each slot
 };
 
 }  // namespace polydem::physics
