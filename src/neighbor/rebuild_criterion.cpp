@@ -9,11 +9,17 @@
 namespace polydem::neighbor {
 
 namespace {
-//! Absolute slack of the bound: what rounding can add to a measured displacement, which is a
-//! difference of coordinates of size up to the box length (a few ulps of it; 64 to be safe).
+//! Absolute slack of the bound, added once per step and to every measurement: what rounding
+//! can add in one step to the displacement of a coordinate (the drift's and the remap's
+//! additions, a few ulps of the largest coordinate) or to a measured displacement (a difference
+//! of such coordinates). 16 ulps, to be safe; ~1e-17 m for a box of a few mm.
 double round_off_margin(const PeriodicBox& box) {
-  const double length = std::max({box.length[0], box.length[1], box.length[2]});
-  return 64.0 * std::numeric_limits<double>::epsilon() * length;
+  double coordinate = 0.0, length = 0.0;
+  for (int d = 0; d < 3; ++d) {
+    coordinate = std::max({coordinate, std::fabs(box.lo[d]), std::fabs(box.lo[d] + box.length[d])});
+    length = std::max(length, box.length[d]);
+  }
+  return 16.0 * std::numeric_limits<double>::epsilon() * (coordinate + length);
 }
 }  // namespace
 
@@ -51,10 +57,11 @@ RebuildCheck RebuildCriterion::check(const Particles& particles, const PeriodicB
   for (int d = 0; d < 3; ++d) stretch = std::min(stretch, box.length[d] / reference_box_.length[d]);
   result.strain_closure = (1.0 - stretch) * max_cutoff_;
 
-  // The bound after this step: u ← s ⊙ (u + drift), with a relative margin for its own round-off.
+  // The bound after this step: u ← s ⊙ (u + drift), with margins for the round-off of the
+  // step's coordinates and of the bound's own arithmetic.
   double growth = 1.0;
   for (int d = 0; d < 3; ++d) growth = std::max(growth, box.length[d] / bound_box_.length[d]);
-  displacement_bound_ = growth * (displacement_bound_ + drift) * (1.0 + 1e-12);
+  displacement_bound_ = growth * (displacement_bound_ + drift) * (1.0 + 1e-12) + round_off_margin(box);
   bound_box_ = box;
   if (2.0 * displacement_bound_ + result.strain_closure <= skin_) {  // false for an infinite bound
     result.max_displacement = displacement_bound_;
