@@ -175,9 +175,7 @@ struct ContactLanes {
   // Each array one cache line longer than the chunk: arrays 2 KiB apart would all map to the
   // same L1 sets, and the lane loop touches all of them at the same index.
   static constexpr int kStride = kSlots + 8;
-  //! out: what the slot's pair does, +0 for a slot out of contact (so that the sums in slot
-  //! order add it without a branch: a sum that starts at +0 never becomes −0, and adding +0
-  //! to anything else changes no bit)
+  //! out, for the slots in contact only: what the slot's pair does
   double force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
   int touching[kStride];                        //!< the candidate test: δ > 0
   double branch[3][kStride], distance2[kStride];  //!< its minimum image x_i − x_j, squared norm
@@ -213,8 +211,9 @@ struct LaneViews {
 //! step_bench packings; and two shorter loops spill fewer registers than one: the packed pass
 //! was 5 to 16 % faster than one loop over every slot, even at 98 % in contact); (4) the slots
 //! out of contact get +0 for history and force (the spring released), as the device pass writes.
+//! Returns the number of contacts; the lane outputs are those of lanes l.contact_slot[0 ..).
 template <bool advance_history>
-void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
+int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
                        const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
   const auto position = v.position, velocity = v.velocity, spin = v.spin;
   const auto radius = v.radius, mass = v.mass;
@@ -231,11 +230,6 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, 
     l.branch[1][m] = branch[1];
     l.branch[2][m] = branch[2];
     l.distance2[m] = distance2;
-    for (int d = 0; d < 3; ++d) {
-      l.force_on_i[d][m] = 0.0;
-      l.torque_on_i[d][m] = 0.0;
-      l.torque_on_j[d][m] = 0.0;
-    }
   }
   int contacts = 0;
   for (int m = 0; m < count; ++m) {  // packing without a branch
@@ -286,13 +280,15 @@ void contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, 
       slot_force(first + m, d) = touching ? slot_force(first + m, d) : 0.0;
     }
   }
+  return contacts;
 }
 
-//! What the host lane pass does with the partner's share of a slot's pair (slot s, partner j,
-//! lane m; +0 out of contact): add it to j's partner sum at once (one thread), or store it per
-//! slot for the gather (+0 out of contact, as the device pass stores).
+//! What the host lane pass does with the partner's share of a contact (slot s, partner j, lane
+//! m): add it to j's partner sum at once (one thread), or store it per slot for the gather (and
+//! +0 for the chunk's slots out of contact, as the device pass stores).
 struct PartnerSums {
   Untracked<double* [6]> sums;
+  void release(int, int) const {}  // a slot out of contact adds nothing
   void operator()(int, int j, const ContactLanes& l, int m) const {
     for (int d = 0; d < 3; ++d) {
       sums(j, d) = sums(j, d) - l.force_on_i[d][m];
@@ -303,17 +299,20 @@ struct PartnerSums {
 
 struct SlotTorques {
   UntrackedSlots torque_on_j;
+  void release(int first, int count) const {  // every slot of the chunk; contacts overwrite theirs
+    for (int d = 0; d < 3; ++d)
+      for (int s = first; s < first + count; ++s) torque_on_j(s, d) = 0.0;
+  }
   void operator()(int s, int, const ContactLanes& l, int m) const {
     for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][m];
   }
 };
 
 //! The host pass over rows [row_begin, row_end), in chunks of list slots: (1) candidate test,
-//! contact law and the stores of history and slot force for every slot of the chunk as one
-//! vector loop (a slot out of contact is released: +0, as the device pass writes); (2) in slot
-//! order, each row's sum added to its particle and the partner's share handed to `partner`.
-//! The additions of the device pass, in its order (plus +0 for the slots out of contact, which
-//! changes no bit): the same bits.
+//! contact law and the stores of history and slot force (contact_law_on_lanes); (2) the
+//! contacts in slot order: each row's sum added to its particle and the partner's share handed
+//! to `partner`. The additions of the device pass in its order, but for the +0 of the slots out
+//! of contact (which changes no bit: a sum that starts at +0 never becomes −0): the same bits.
 template <class Partner>
 void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box, double dt,
                bool advance_history, int row_begin, int row_end, ContactLanes& l, const Partner& partner) {
@@ -334,22 +333,17 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
   const int slot_end = offsets(row_end);
   for (int first = offsets(row_begin); first < slot_end; first += ContactLanes::kSlots) {
     const int count = slot_end - first < ContactLanes::kSlots ? slot_end - first : ContactLanes::kSlots;
-    const int chunk_end = first + count;
-    if (advance_history)
-      contact_law_on_lanes<true>(params, v, box, image, dt, first, count, l);
-    else
-      contact_law_on_lanes<false>(params, v, box, image, dt, first, count, l);
-    for (int s = first; s < chunk_end;) {
+    const int contacts = advance_history ? contact_law_on_lanes<true>(params, v, box, image, dt, first, count, l)
+                                         : contact_law_on_lanes<false>(params, v, box, image, dt, first, count, l);
+    partner.release(first, count);
+    for (int t = 0; t < contacts; ++t) {
+      const int m = l.contact_slot[t], s = first + m;
       while (offsets(row + 1) <= s) finish_row();
-      const int run_end = offsets(row + 1) < chunk_end ? offsets(row + 1) : chunk_end;
-      for (; s < run_end; ++s) {
-        const int m = s - first;
-        for (int d = 0; d < 3; ++d) {
-          force_i[d] = force_i[d] + l.force_on_i[d][m];
-          torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
-        }
-        partner(s, neighbors(s), l, m);
+      for (int d = 0; d < 3; ++d) {
+        force_i[d] = force_i[d] + l.force_on_i[d][m];
+        torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
       }
+      partner(s, neighbors(s), l, m);
     }
   }
   while (row < row_end) finish_row();
