@@ -390,7 +390,7 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
     Kokkos::parallel_for(
         "polydem::hertz_mindlin_lanes", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, blocks),
         [=](const int b) {
-          ContactLanes lanes;  // 40 KB on this thread's stack
+          ContactLanes lanes;  // 30 KB on this thread's stack
           const int row_end = (b + 1) * kRowsPerBlock < rows ? (b + 1) * kRowsPerBlock : rows;
           lane_pass(params, views, box, dt, advance_history, b * kRowsPerBlock, row_end, lanes, partner);
         });
