@@ -117,7 +117,8 @@ void ContactModule::setup(SimulationState& state) {
 }
 
 void ContactModule::pre_force(SimulationState& state) {
-  bool rebuild_now = !built_ || rebuild_requested_ || criterion_.needs_rebuild(state.particles, state.box, state.step_drift);
+  bool rebuild_now =
+      !built_ || rebuild_requested_ || criterion_.needs_rebuild(state.particles, state.box, state.step_drift);
   if (exchange_) rebuild_now = any_rank(exchange_->comm(), rebuild_now);  // every rank rebuilds together
   if (rebuild_now) {
     rebuild(state);

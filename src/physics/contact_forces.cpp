@@ -214,7 +214,7 @@ struct LaneViews {
 //! Returns the number of contacts; the lane outputs are those of lanes l.contact_slot[0 ..).
 template <bool advance_history>
 int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
-                       const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
+                         const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
   const auto position = v.position, velocity = v.velocity, spin = v.spin;
   const auto radius = v.radius, mass = v.mass;
   const auto neighbors = v.neighbors, slot_row = v.slot_row;
