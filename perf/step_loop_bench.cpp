@@ -188,7 +188,7 @@ int main(int argc, char** argv) {
         double seconds = 0.0;
         std::int64_t done = 0;
         while (done < steps && seconds < max_seconds) {
-          const std::int64_t taken = sim.run(std::min<std::int64_t>(10, steps - done));
+          const std::int64_t taken = sim.run(std::min<std::int64_t>(100, steps - done));  // a run's last step keeps everything
           Kokkos::fence();
           seconds += clock.lap();
           done += taken;

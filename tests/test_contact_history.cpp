@@ -211,3 +211,105 @@ TEST(ContactSafety, NonFiniteStateStopsTheRunNamingTheParticle) {
     EXPECT_NE(what.find("particle id " + std::to_string(g.particles.id[17])), std::string::npos) << what;
   }
 }
+
+namespace {
+//! Reads the end of a step as a servo or an output does, and says which steps it reads:
+//! `read_every_step`, or only step `read_step`. At `read_step` it keeps the velocities and the
+//! stress sums; at `probe_step` whether the contact pass kept its per-contact forces, and the
+//! velocities as they are then.
+class EndOfStepReader : public app::StepModule {
+ public:
+  EndOfStepReader(std::shared_ptr<const app::ContactModule> contacts, bool read_every_step, std::int64_t read_step,
+                  std::int64_t probe_step)
+      : contacts_(std::move(contacts)), every_(read_every_step), read_step_(read_step), probe_step_(probe_step) {}
+  std::string name() const override { return "end_of_step_reader"; }
+  app::StepReads reads_of_step(const app::SimulationState& state) const override {
+    if (every_ || state.step + 1 == read_step_) return app::StepReads{};
+    return app::StepReads{false, false};
+  }
+  void end_of_step(app::SimulationState& state) override {
+    if (state.step == read_step_) {
+      velocities_at_read = state.particles.copy_to_host().velocity;
+      stress_at_read = contacts_->contact_sums(state).force_branch[0][0];
+    }
+    if (state.step == probe_step_) {
+      kept_at_probe = contacts_->forces().slot_forces_kept();
+      velocities_at_probe = state.particles.copy_to_host().velocity;
+      try {
+        contacts_->contact_sums(state);
+      } catch (const std::logic_error&) {
+        sums_refused_at_probe = true;
+      }
+    }
+  }
+  std::vector<Vec3> velocities_at_read, velocities_at_probe;
+  double stress_at_read = 0.0;
+  bool kept_at_probe = true, sums_refused_at_probe = false;
+
+ private:
+  std::shared_ptr<const app::ContactModule> contacts_;
+  bool every_;
+  std::int64_t read_step_, probe_step_;
+};
+
+struct ReadRun {
+  HostParticles end;
+  std::shared_ptr<EndOfStepReader> reader;
+};
+
+ReadRun run_gas_read(bool read_every_step, std::int64_t read_step, std::int64_t probe_step, int steps) {
+  app::Simulation sim(gas_state(), IntegratorSettings{});
+  app::ContactSettings settings;
+  settings.method = "multi";
+  settings.levels = 2;
+  settings.skin = 0.02e-3;
+  settings.max_overlap_ratio = 1.0;
+  settings.check_interval = 1000000;  // no safety check inside the run: only the reader reads
+  auto contacts = std::make_shared<app::ContactModule>(settings, paper_material(0.5, 0.3));
+  contacts->forces().set_assembly(physics::Assembly::serial);  // the path that can skip the slot forces
+  sim.add_module(contacts);
+  ReadRun r;
+  r.reader = std::make_shared<EndOfStepReader>(contacts, read_every_step, read_step, probe_step);
+  sim.add_module(r.reader);
+  sim.setup();
+  EXPECT_EQ(sim.run(steps), steps);
+  EXPECT_GT(contacts->rebuilds(), 1) << "the run must exercise rebuilds";
+  r.end = sim.state().particles.copy_to_host();
+  return r;
+}
+}  // namespace
+
+TEST(StepReads, WorkNobodyReadsIsLeftOutWithoutChangingABit) {
+  // The loop skips the per-contact force stores of a step that no module reads and folds its
+  // final half kick into the next step's first sweep. A reader of every step and a reader of
+  // one step must see the same bits at that step and end in the same state; in between, the
+  // second run's contact pass really did leave the forces out (and contact_sums refuses them)
+  // and its velocities really are those before the final kick.
+  constexpr std::int64_t kRead = 37, kProbe = 52;
+  constexpr int kSteps = 80;
+  const ReadRun every = run_gas_read(true, kRead, kProbe, kSteps);
+  const ReadRun once = run_gas_read(false, kRead, kProbe, kSteps);
+  const std::size_t n = every.end.size();
+  ASSERT_EQ(once.end.size(), n);
+  EXPECT_EQ(std::memcmp(every.end.position.data(), once.end.position.data(), n * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(every.end.velocity.data(), once.end.velocity.data(), n * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(every.end.angular_velocity.data(), once.end.angular_velocity.data(), n * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(every.end.force.data(), once.end.force.data(), n * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(every.end.torque.data(), once.end.torque.data(), n * sizeof(Vec3)), 0);
+  ASSERT_EQ(every.reader->velocities_at_read.size(), n);
+  ASSERT_EQ(once.reader->velocities_at_read.size(), n);
+  EXPECT_EQ(std::memcmp(every.reader->velocities_at_read.data(), once.reader->velocities_at_read.data(),
+                        n * sizeof(Vec3)),
+            0);
+  EXPECT_NE(every.reader->stress_at_read, 0.0);
+  EXPECT_EQ(every.reader->stress_at_read, once.reader->stress_at_read);
+  // At the step nobody declared: forces kept and velocities complete in the first run only.
+  EXPECT_TRUE(every.reader->kept_at_probe);
+  EXPECT_FALSE(every.reader->sums_refused_at_probe);
+  EXPECT_FALSE(once.reader->kept_at_probe);
+  EXPECT_TRUE(once.reader->sums_refused_at_probe);
+  ASSERT_EQ(once.reader->velocities_at_probe.size(), n);
+  EXPECT_NE(std::memcmp(every.reader->velocities_at_probe.data(), once.reader->velocities_at_probe.data(),
+                        n * sizeof(Vec3)),
+            0);
+}

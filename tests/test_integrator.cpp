@@ -144,6 +144,47 @@ TEST(Integrator, FusedKickDriftRemapEqualsTheSeparateSweepsBitwise) {
   EXPECT_EQ(std::memcmp(a.angular_velocity.data(), b.angular_velocity.data(), a.size() * sizeof(Vec3)), 0);
 }
 
+TEST(Integrator, FinishingTheLastStepInTheFirstSweepEqualsTheFinalKickThenTheSweepBitwise) {
+  // When nothing reads a step's final velocities, the run loop leaves its final half kick to the
+  // next step's first sweep. That must be the operations of final_integrate then
+  // initial_integrate: free, frozen and fixed-rotation particles, gravity, a deforming box.
+  SimulationState s = two_particles();
+  HostParticles h = s.particles.copy_to_host();
+  h.add_sphere(3, Vec3{{-7.0, 3.0, 1.0}}, 0.15, 1000.0);
+  h.flags[0] = particle_flag::frozen;
+  h.flags[2] = particle_flag::fixed_rotation;
+  h.force[1] = Vec3{{2.0, -1.0, 0.25}};
+  h.torque[1] = Vec3{{0.1, 0.2, -0.3}};
+  h.force[2] = Vec3{{-0.7, 0.3, 1.1}};
+  h.torque[2] = Vec3{{0.4, -0.2, 0.1}};
+  h.angular_velocity[2] = Vec3{{1.0, 2.0, 3.0}};
+  PeriodicBox before = s.box;
+  before.strain_rate = Vec3{{0.3, 0.3, -0.6}};
+  const double dt = 1e-2;
+  const PeriodicBox after = deformed(before, dt);
+  IntegratorSettings settings;
+  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
+  const VelocityVerlet verlet(settings);
+
+  Particles folded, separate;
+  folded.copy_from_host(h);
+  separate.copy_from_host(h);
+  const double speed_folded = verlet.initial_integrate(folded, dt, AffineRemap(before, after), true);
+  verlet.final_integrate(separate, dt);
+  const double speed_separate = verlet.initial_integrate(separate, dt, AffineRemap(before, after));
+  const HostParticles a = folded.copy_to_host(), b = separate.copy_to_host();
+  EXPECT_EQ(speed_folded, speed_separate);
+  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.angular_velocity.data(), b.angular_velocity.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.force.data(), b.force.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(a.force[1][0], 0.0);  // spent: cleared for the next force pass
+  // Both kicks were taken: v = v0 + 2 (dt/2)(F/m + g) for the free one, none for the frozen one.
+  EXPECT_DOUBLE_EQ(a.velocity[1][2], h.velocity[1][2] + dt * (h.force[1][2] / h.mass[1] - 9.81));
+  EXPECT_EQ(a.velocity[0][2], h.velocity[0][2]);
+  EXPECT_EQ(a.angular_velocity[2][0], h.angular_velocity[2][0]);  // fixed rotation
+}
+
 // ctest runs two cases at once on the 2-core CI machine, so every case must run on the one
 // OpenMP thread tests/CMakeLists.txt asks for: with two each, spinning barriers of four threads
 // on two cores once made the long physics cases 10-20x slower. POLYDEM_TEST_THREADS comes first in

@@ -138,6 +138,10 @@ class CheckpointOutput : public StepModule {
                    std::shared_ptr<ContactModule> contacts, ExtrasSource extras = {});
   std::string name() const override { return "checkpoint"; }
   void end_of_step(SimulationState& state) override;
+  //! A checkpoint holds velocities and particle forces, no per-contact force.
+  StepReads reads_of_step(const SimulationState& state) const override {
+    return StepReads{false, (state.step + 1) % interval_ == 0};
+  }
 
  private:
   std::shared_ptr<CheckpointWriter> writer_;

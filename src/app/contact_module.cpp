@@ -6,6 +6,8 @@
 #include <limits>
 #include <iostream>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 namespace polydem::app {
 
@@ -61,6 +63,10 @@ void ContactModule::rebuild(SimulationState& state) {
 }
 
 physics::ContactSums ContactModule::contact_sums(const SimulationState& state) const {
+  if (!forces_.slot_forces_kept())
+    throw std::logic_error("step " + std::to_string(state.step) +
+                           ": stress sums asked for, but no module said it reads them at this step "
+                           "(StepModule::reads_of_step), so the contact pass did not keep its per-contact forces");
   physics::ContactSums sums = physics::contact_sums(forces_, state.particles, state.box);
   if (exchange_) sum_over_ranks(exchange_->comm(), sums);
   return sums;
@@ -131,12 +137,17 @@ void ContactModule::pre_force(SimulationState& state) {
 
 void ContactModule::compute_forces(SimulationState& state, ForcePass pass) {
   FencedClock clock;
-  forces_.compute(state.particles, state.box, state.timestep, pass == ForcePass::step);
+  forces_.compute(state.particles, state.box, state.timestep, pass == ForcePass::step, state.keep_contact_forces);
   times_.force += clock.lap();
   if (exchange_) {
     exchange_->reverse_forces(state.particles);
     times_.comm += clock.lap();
   }
+}
+
+StepReads ContactModule::reads_of_step(const SimulationState& state) const {
+  // The safety check reads positions, velocities and forces, not the per-contact forces.
+  return StepReads{false, (state.step + 1) % settings_.check_interval == 0};
 }
 
 void ContactModule::end_of_step(SimulationState& state) {

@@ -45,6 +45,7 @@ class ContactModule : public StepModule {
   void pre_force(SimulationState& state) override;
   void compute_forces(SimulationState& state, ForcePass pass) override;
   void end_of_step(SimulationState& state) override;
+  StepReads reads_of_step(const SimulationState& state) const override;
 
   //! Run on several ranks: migration, ghosts and reverse forces through `exchange` at every
   //! rebuild and step. Without one, this process holds every particle (no ghosts).

@@ -58,6 +58,12 @@ class DistributionOutput : public StepModule {
   void setup(SimulationState& state) override;
   void resume(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
+  //! The contact forces are recomputed from the state (contact_records), velocities included;
+  //! the strain is the box's, already that of the step's end.
+  StepReads reads_of_step(const SimulationState& state) const override {
+    const bool write = next_ < strains_.size() && strain_(state) >= strains_[next_];
+    return StepReads{false, write};
+  }
 
   std::string force_path() const { return directory_ + "/force_distribution.csv"; }
   std::string connectivity_path() const { return directory_ + "/connectivity.csv"; }

@@ -21,6 +21,10 @@ class DumpOutput : public StepModule {
   std::string name() const override { return "dump"; }
   void setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
+  StepReads reads_of_step(const SimulationState& state) const override {
+    const bool write = (state.step + 1) % interval_ == 0;
+    return StepReads{write, write};
+  }
   //! Writes DIR/dump_STEP.csv now.
   void write(const SimulationState& state) const;
 

@@ -237,6 +237,14 @@ void SnapshotOutput::setup(SimulationState& state) {
   if (interval_ > 0 && state.step % interval_ == 0) write_once(state);
 }
 
+StepReads SnapshotOutput::reads_of_step(const SimulationState& state) const {
+  const bool by_step = interval_ > 0 && (state.step + 1) % interval_ == 0;
+  // The strain is the box's, already that of the step's end: the test strain_due() will make.
+  const bool by_strain = strain_ && strain_interval_ > 0.0 &&
+                         static_cast<long long>(std::floor(strain_(state) / strain_interval_ + 1e-9)) > strain_mark_;
+  return StepReads{false, by_step || by_strain};
+}
+
 void SnapshotOutput::end_of_step(SimulationState& state) {
   const bool by_step = interval_ > 0 && state.step % interval_ == 0;
   const bool by_strain = strain_due(state);  // always evaluated: it keeps the strain mark current

@@ -107,6 +107,8 @@ class SnapshotOutput : public StepModule {
   std::string name() const override { return "snapshot"; }
   void setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
+  //! The snapshot's contacts are recomputed from the state (contact_records), velocities included.
+  StepReads reads_of_step(const SimulationState& state) const override;
 
  private:
   void write_once(const SimulationState& state);

@@ -32,6 +32,9 @@ class StopOnSignal : public StepModule {
   explicit StopOnSignal(MPI_Comm comm = MPI_COMM_WORLD) : comm_(comm) {}
   std::string name() const override { return "stop_on_signal"; }
   bool stop_requested(const SimulationState&) const override { return stop_requested_on_any_rank(comm_); }
+  //! After a stop the driver writes a checkpoint (no per-contact force), and the loop completes
+  //! the last step's velocities before it returns.
+  StepReads reads_of_step(const SimulationState&) const override { return StepReads{false, false}; }
 
  private:
   MPI_Comm comm_;

@@ -28,6 +28,16 @@ struct SimulationState {
   //! The ranks that share this simulation (global measures are summed over them);
   //! MPI_COMM_NULL: this process alone.
   MPI_Comm comm = MPI_COMM_NULL;
+  //! For compute_forces: whether the per-contact forces of this pass must be kept for the stress
+  //! sums (physics::contact_sums). False only in a step whose modules all said they do not read
+  //! them (StepModule::reads_of_step); a contact pass may then skip storing them.
+  bool keep_contact_forces = true;
+};
+
+//! What the end of a step reads: lets the loop leave out work whose result nobody reads.
+struct StepReads {
+  bool contact_forces = true;  //!< the per-contact forces of the step (stress sums, servos)
+  bool velocities = true;      //!< the velocities at the end of the step (after the final kick)
 };
 
 //! Which force evaluation this is: the set-up pass before a run recomputes forces for the current
@@ -48,6 +58,12 @@ class StepModule {
   virtual void compute_forces(SimulationState&, ForcePass) {}  //!< accumulate force and torque
   virtual void end_of_step(SimulationState&) {}      //!< after the final kick: servos, diagnostics, output
   virtual bool stop_requested(const SimulationState&) const { return false; }
+  //! What this module's end_of_step of the step being taken (state.step + 1), and the driver
+  //! after a stop this module requests after it, read of that step. Asked after pre_force, when
+  //! the step's box and positions are final. The default, everything, is always right; a module
+  //! that says less lets the loop skip storing per-contact forces and fold the final half kick
+  //! into the next step's first sweep (the same operations, so the same bits either way).
+  virtual StepReads reads_of_step(const SimulationState&) const { return StepReads{}; }
   //! Continuing from a checkpoint: like setup() but without touching any state the checkpoint
   //! restored (no force pass happens either, so the run continues bitwise).
   virtual void resume(SimulationState&) {}
@@ -71,11 +87,14 @@ class Simulation {
   void setup();
   //! Before continuing a checkpointed run: modules' resume() only; forces come from the checkpoint.
   void resume();
-  //! Advance `steps` steps (fewer if a module asks to stop); returns the steps taken.
+  //! Advance `steps` steps (fewer if a module asks to stop); returns the steps taken. On return
+  //! the state is complete (forces, per-contact forces and velocities of the last step).
   std::int64_t run(std::int64_t steps);
 
  private:
   void compute_forces(ForcePass pass);
+  //! What the modules read of the step being taken; everything on the last step of a run.
+  StepReads reads_of_step(bool last_of_run) const;
 
   SimulationState state_;
   VelocityVerlet integrator_;

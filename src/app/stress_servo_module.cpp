@@ -45,6 +45,14 @@ bool IsotropicServo::in_equilibrium(const SimulationState& state) {
          last_.kinetic_energy <= c.kinetic_energy * target * state.box.volume();
 }
 
+StepReads IsotropicServo::reads_of_step(const SimulationState& state) const {
+  const std::int64_t step = state.step + 1;
+  // A command reads the stress; an equilibrium check also the kinetic energy (and converging
+  // there ends the stage, after which the driver reports that check).
+  const bool check = step % settings_.check_interval == 0;
+  return StepReads{check || step % settings_.control_interval == 0, check};
+}
+
 void IsotropicServo::end_of_step(SimulationState& state) {
   if (state.step % settings_.control_interval == 0) control(state);
   if (state.step % settings_.check_interval == 0 && in_equilibrium(state)) {

@@ -35,6 +35,7 @@ class IsotropicServo : public StepModule {
   void after_setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   bool stop_requested(const SimulationState&) const override { return converged_; }
+  StepReads reads_of_step(const SimulationState& state) const override;
   void save_state(std::map<std::string, double>& out) const override {
     out["servo.solid_fraction"] = last_.solid_fraction;
   }

@@ -41,6 +41,10 @@ class ThermoOutput : public StepModule {
   void setup(SimulationState& state) override;
   void resume(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
+  StepReads reads_of_step(const SimulationState& state) const override {
+    const bool row = (state.step + 1 - first_step_) % interval_ == 0;
+    return StepReads{row, row};
+  }
 
  private:
   void print_header() const;

@@ -85,6 +85,15 @@ void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
   quality_.max_error = in.at("triaxial.quality_max");
 }
 
+StepReads TriaxialLoading::reads_of_step(const SimulationState& state) const {
+  // The box of the step is final here, so the strain the stop tests is known: the step that
+  // reaches the target strain is the stage's last, which the driver measures. (A stop for the
+  // wall-time budget writes a checkpoint only, which reads no per-contact force.)
+  if (axial_strain(state) >= settings_.target_axial_strain) return StepReads{};
+  const bool command = (state.step + 1) % settings_.control_interval == 0 && settings_.lateral != "constant_volume";
+  return StepReads{command, false};
+}
+
 void TriaxialLoading::end_of_step(SimulationState& state) {
   if (state.step % settings_.control_interval == 0) control(state);
 }

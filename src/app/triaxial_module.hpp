@@ -47,6 +47,7 @@ class TriaxialLoading : public StepModule {
   void after_setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   bool stop_requested(const SimulationState& state) const override;
+  StepReads reads_of_step(const SimulationState& state) const override;
   void resume(SimulationState& state) override;
   void save_state(std::map<std::string, double>& out) const override;
   void restore_state(const std::map<std::string, double>& in) override;

@@ -212,7 +212,8 @@ struct LaneViews {
 //! was 5 to 16 % faster than one loop over every slot, even at 98 % in contact); (4) the slots
 //! out of contact get +0 for history and force (the spring released), as the device pass writes.
 //! Returns the number of contacts; the lane outputs are those of lanes l.contact_slot[0 ..).
-template <bool advance_history>
+//! Without `keep_slot_forces` the slot forces are not stored (the caller sums the lane outputs).
+template <bool advance_history, bool keep_slot_forces>
 int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
                          const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
   const auto position = v.position, velocity = v.velocity, spin = v.spin;
@@ -259,9 +260,11 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
       history(s, 1) = displacement[1];
       history(s, 2) = displacement[2];
     }
-    slot_force(s, 0) = r.force_on_i[0];
-    slot_force(s, 1) = r.force_on_i[1];
-    slot_force(s, 2) = r.force_on_i[2];
+    if (keep_slot_forces) {
+      slot_force(s, 0) = r.force_on_i[0];
+      slot_force(s, 1) = r.force_on_i[1];
+      slot_force(s, 2) = r.force_on_i[2];
+    }
     l.force_on_i[0][m] = r.force_on_i[0];
     l.force_on_i[1][m] = r.force_on_i[1];
     l.force_on_i[2][m] = r.force_on_i[2];
@@ -277,7 +280,7 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
     const bool touching = l.touching[m];
     for (int d = 0; d < 3; ++d) {
       if (advance_history) history(first + m, d) = touching ? history(first + m, d) : 0.0;
-      slot_force(first + m, d) = touching ? slot_force(first + m, d) : 0.0;
+      if (keep_slot_forces) slot_force(first + m, d) = touching ? slot_force(first + m, d) : 0.0;
     }
   }
   return contacts;
@@ -315,7 +318,8 @@ struct SlotTorques {
 //! of contact (which changes no bit: a sum that starts at +0 never becomes −0): the same bits.
 template <class Partner>
 void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box, double dt,
-               bool advance_history, int row_begin, int row_end, ContactLanes& l, const Partner& partner) {
+               bool advance_history, bool keep_slot_forces, int row_begin, int row_end, ContactLanes& l,
+               const Partner& partner) {
   const auto offsets = v.offsets, neighbors = v.neighbors;
   const auto force = v.force, torque = v.torque;
   const MinimumImage image(box);
@@ -333,8 +337,11 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
   const int slot_end = offsets(row_end);
   for (int first = offsets(row_begin); first < slot_end; first += ContactLanes::kSlots) {
     const int count = slot_end - first < ContactLanes::kSlots ? slot_end - first : ContactLanes::kSlots;
-    const int contacts = advance_history ? contact_law_on_lanes<true>(params, v, box, image, dt, first, count, l)
-                                         : contact_law_on_lanes<false>(params, v, box, image, dt, first, count, l);
+    const int contacts =
+        advance_history
+            ? (keep_slot_forces ? contact_law_on_lanes<true, true>(params, v, box, image, dt, first, count, l)
+                                : contact_law_on_lanes<true, false>(params, v, box, image, dt, first, count, l))
+            : contact_law_on_lanes<false, true>(params, v, box, image, dt, first, count, l);
     partner.release(first, count);
     for (int t = 0; t < contacts; ++t) {
       const int m = l.contact_slot[t], s = first + m;
@@ -353,15 +360,17 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
 
 // One thread: one lane pass over all rows with the partner's share summed at once, then the
 // partner sums added to the particles (the gather's order, so the same bits).
-void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
+void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
+                                   bool keep_slot_forces) {
   const int rows = list_.count;
   if (static_cast<int>(partner_sums_.extent(0)) < rows)
     partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
   // partner_sums_ is all zero between passes (allocated so; the last loop clears what it adds).
   const auto partner = partner_sums_;
   if (!lanes_) lanes_ = std::make_shared<ContactLanes>();
-  lane_pass(params_, LaneViews(p, list_, slot_row_, history_, slot_force_), box, dt, advance_history, 0, rows,
-            *lanes_, PartnerSums{partner});
+  lane_pass(params_, LaneViews(p, list_, slot_row_, history_, slot_force_), box, dt, advance_history,
+            keep_slot_forces, 0, rows, *lanes_, PartnerSums{partner});
+  slot_forces_kept_ = keep_slot_forces || !advance_history;
   const VectorView force = p.force, torque = p.torque;
   for (int j = 0; j < rows; ++j)
     for (int d = 0; d < 3; ++d) {
@@ -372,12 +381,14 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
     }
 }
 
-void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history) {
+void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
+                            bool keep_slot_forces) {
   const Assembly assembly = assembly_in_use();
   if (assembly == Assembly::serial) {
-    compute_serial(p, box, dt, advance_history);
+    compute_serial(p, box, dt, advance_history, keep_slot_forces);
     return;
   }
+  slot_forces_kept_ = true;  // the gather reads them: every other path stores them
   if (assembly == Assembly::lanes) {
     // Host threads: lane passes over blocks of rows, the partner's share stored per slot, then
     // the gather.
@@ -392,7 +403,7 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
         [=](const int b) {
           ContactLanes lanes;  // 30 KB on this thread's stack
           const int row_end = (b + 1) * kRowsPerBlock < rows ? (b + 1) * kRowsPerBlock : rows;
-          lane_pass(params, views, box, dt, advance_history, b * kRowsPerBlock, row_end, lanes, partner);
+          lane_pass(params, views, box, dt, advance_history, true, b * kRowsPerBlock, row_end, lanes, partner);
         });
     gather_partner_shares(p);
     return;

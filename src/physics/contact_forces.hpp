@@ -89,8 +89,11 @@ class ContactForces {
   void adopt_list(const neighbor::NeighborList& list, const Particles& particles, const PairRecords& records);
 
   //! Adds contact forces and torques to the particles; advances the tangential history by dt
-  //! unless this is the set-up pass before a run.
-  void compute(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
+  //! unless this is the set-up pass before a run. `keep_slot_forces` false: nothing will read
+  //! slot_force() of this pass, so a path that does not need it for its assembly (serial) does
+  //! not store it (one store stream per slot fewer); slot_forces_kept() says so until the next.
+  void compute(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
+               bool keep_slot_forces = true);
 
   ContactCheck check(const Particles& particles, const PeriodicBox& box) const;
   //! Contacts (δ > 0) per particle.
@@ -112,8 +115,11 @@ class ContactForces {
   //! Elastic tangential displacement of i relative to j, per list slot.
   const SlotVectorView& tangential_history() const { return history_; }
   SlotVectorView& tangential_history() { return history_; }
-  //! Force on i of each slot's pair from the last compute() (zero where not in contact).
+  //! Force on i of each slot's pair from the last compute() (zero where not in contact), if
+  //! slot_forces_kept().
   const SlotVectorView& slot_force() const { return slot_force_; }
+  //! Whether slot_force() holds the last pass's forces (false after a pass told not to keep them).
+  bool slot_forces_kept() const { return slot_forces_kept_; }
 
   //! Holds `list` with `history` parallel to its slots and builds the transposed index. Public
   //! only because nvcc refuses extended device lambdas in private member functions.
@@ -123,12 +129,14 @@ class ContactForces {
   void gather_partner_shares(Particles& particles);
 
  private:
-  void compute_serial(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
+  void compute_serial(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
+                      bool keep_slot_forces);
   HertzMindlinParams params_;
   neighbor::NeighborList list_;
   SlotVectorView history_;
   SlotVectorView slot_force_;     //!< force on i of the slot's pair (the partner j gets minus it)
   SlotVectorView slot_torque_j_;  //!< torque on the partner j (gather assembly)
+  bool slot_forces_kept_ = true;
   Assembly assembly_ = Assembly::automatic;
   Kokkos::View<double* [6], MemSpace> partner_sums_;  //!< serial assembly: force and torque on each j
   std::shared_ptr<ContactLanes> lanes_;                //!< serial assembly: scratch (copies share it)

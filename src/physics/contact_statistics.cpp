@@ -1,5 +1,7 @@
 #include "physics/contact_statistics.hpp"
 
+#include <stdexcept>
+
 namespace polydem::physics {
 
 namespace {
@@ -88,6 +90,10 @@ struct ConnectivityFunctor {
 }  // namespace
 
 ContactSums contact_sums(const ContactForces& forces, const Particles& particles, const PeriodicBox& box) {
+  if (!forces.slot_forces_kept())
+    throw std::logic_error(
+        "contact_sums: the last contact pass was told not to keep its per-contact forces "
+        "(ContactForces::compute with keep_slot_forces = false)");
   ContactSumFunctor f;
   f.particles = particles;
   f.box = box;
