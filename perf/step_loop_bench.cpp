@@ -8,6 +8,7 @@
 //
 //   build/perf/step_loop_bench --data FILE [--n 1e5,1e6,1e7] [--steps 1000,400,100] [--warmup 20]
 //        [--max-seconds 60] [--skin 0.2] [--rate-i 1e-2] [--method multi] [--psd log] [--csv FILE]
+//        [--assembly automatic|serial|lanes|blocks|gather]
 //
 // --data: a periodic packing (LAMMPS data file, atom_style sphere; perf/data/A10.n2000.data, the
 // paper's A10 sample compressed to p' = 100 kPa), tiled by its period to the nearest N of each
@@ -15,7 +16,8 @@
 // As perf/step_bench.sh: mu = 0.3, e = 0.5, no tangential damping, G = 29 GPa, nu = 0.2, the
 // automatic time step, skin = --skin d_min, constant-volume deformation (z shortening at the
 // axial rate of I_dmax = --rate-i for p' = 100 kPa, x and y lengthening at half of it).
-// --steps: one count for every N or one per N; a size stops early (at a 10-step boundary) once
+// --assembly: how the host force pass assembles the pair shares (physics/contact_forces.hpp; the
+// same bits each way). --steps: one count for every N or one per N; a size stops early (at a 100-step boundary) once
 // its timed loop passes --max-seconds. Prints one line per N and appends a row per N to --csv
 // (the step_bench.csv columns, then the time split and more). Like step_bench's 300-1000 step
 // runs, short runs may see no rebuild after the set-up one: "build_seconds" is the wall time of
@@ -28,6 +30,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <stdexcept>
 #include <memory>
 #include <string>
 #include <vector>
@@ -104,7 +108,7 @@ int main(int argc, char** argv) {
   Kokkos::initialize(argc, argv);
   int status = 0;
   {
-    std::string data, method = "multi", csv, psd = "log";
+    std::string data, method = "multi", csv, psd = "log", assembly = "automatic";
     std::vector<double> sizes{1e5, 1e6, 1e7}, steps_list{1000, 400, 100};
     int warmup = 20;
     double max_seconds = 60.0, skin_fraction = 0.2, rate_i = 1e-2;
@@ -120,6 +124,7 @@ int main(int argc, char** argv) {
       else if (key == "--method") method = value;
       else if (key == "--psd") psd = value;
       else if (key == "--csv") csv = value;
+      else if (key == "--assembly") assembly = value;
       else {
         std::fprintf(stderr, "step_loop_bench: unknown option %s\n", key.c_str());
         status = 2;
@@ -175,6 +180,12 @@ int main(int argc, char** argv) {
       contacts->set_exchange(
           std::make_shared<comm::GhostExchange>(comm::Decomposition(MPI_COMM_WORLD, {0, 0, 0}, state.box), false));
       app::Simulation sim(std::move(state), IntegratorSettings{});
+      const std::map<std::string, physics::Assembly> assemblies{
+          {"automatic", physics::Assembly::automatic}, {"serial", physics::Assembly::serial},
+          {"lanes", physics::Assembly::lanes},         {"blocks", physics::Assembly::blocks},
+          {"gather", physics::Assembly::gather}};
+      if (!assemblies.count(assembly)) throw std::runtime_error("--assembly: unknown '" + assembly + "'");
+      contacts->forces().set_assembly(assemblies.at(assembly));
       sim.add_module(contacts);
       const std::int64_t steps = static_cast<std::int64_t>(steps_list.size() == 1 ? steps_list[0] : steps_list[s]);
       try {
@@ -188,7 +199,8 @@ int main(int argc, char** argv) {
         double seconds = 0.0;
         std::int64_t done = 0;
         while (done < steps && seconds < max_seconds) {
-          const std::int64_t taken = sim.run(std::min<std::int64_t>(100, steps - done));  // a run's last step keeps everything
+          // (runs of 100 steps: the last step of a run keeps every output, as at a thermo line)
+          const std::int64_t taken = sim.run(std::min<std::int64_t>(100, steps - done));
           Kokkos::fence();
           seconds += clock.lap();
           done += taken;

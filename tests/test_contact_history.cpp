@@ -162,7 +162,7 @@ TEST(ContactHistory, SerialAndGatherAssemblyGiveTheSameBits) {
   // The host lane passes (serial, lanes) compute the law as a vector loop over structure-of-
   // arrays lanes; the gather runs the device pass (one row per thread, branching per pair).
   const HostParticles a = run_gas("multi", 2, 1500, physics::Assembly::gather);
-  for (const auto assembly : {physics::Assembly::serial, physics::Assembly::lanes}) {
+  for (const auto assembly : {physics::Assembly::serial, physics::Assembly::lanes, physics::Assembly::blocks}) {
     const HostParticles b = run_gas("multi", 2, 1500, assembly);
     ASSERT_EQ(a.size(), b.size());
     EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
@@ -312,4 +312,50 @@ TEST(StepReads, WorkNobodyReadsIsLeftOutWithoutChangingABit) {
   EXPECT_NE(std::memcmp(every.reader->velocities_at_probe.data(), once.reader->velocities_at_probe.data(),
                         n * sizeof(Vec3)),
             0);
+}
+
+TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockCount) {
+  // The blocks assembly (host threads) sums a partner's share at once only in the block that
+  // holds the partner's first slot and lists the rest for after: every partner sum then gets its
+  // shares in slot order from zero, as in the serial pass. Here a dense packing (~6 contacts per
+  // sphere, so most partners get three or more shares and the order of additions shows in the
+  // bits), three passes so that the springs are loaded, blocks taken last first.
+  app::GeneratedSample g = dense_packing("log-linear", 5.0, 3000, 0.64, 17);
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (std::size_t i = 0; i < g.particles.size(); ++i) {
+    g.particles.velocity[i] = Vec3{{0.1 * n01(rng), 0.1 * n01(rng), 0.1 * n01(rng)}};
+    g.particles.angular_velocity[i] = Vec3{{50.0 * n01(rng), 50.0 * n01(rng), 50.0 * n01(rng)}};
+  }
+  auto search = neighbor::make_neighbor_search("multi", 2);
+  const auto pass = [&](physics::Assembly assembly, int blocks, long long* listed) {
+    Particles p;
+    p.copy_from_host(g.particles);
+    neighbor::NeighborList list;
+    search->build(p, g.box, 0.02e-3, list);
+    physics::ContactForces forces(paper_material(0.5, 0.3));
+    forces.set_assembly(assembly);
+    forces.set_block_count(blocks);
+    forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+    for (int k = 0; k < 3; ++k) {
+      p.zero_forces();
+      forces.compute(p, g.box, 2e-8, true, k == 2);
+    }
+    if (listed) *listed = forces.listed_shares();
+    EXPECT_EQ(forces.slot_forces_kept(), true);
+    return p.copy_to_host();
+  };
+  const HostParticles serial = pass(physics::Assembly::serial, 0, nullptr);
+  int touching = 0;
+  for (std::size_t i = 0; i < serial.size(); ++i) touching += norm2(serial.torque[i]) > 0.0;
+  ASSERT_GT(touching, 2500);
+  for (const int blocks : {1, 2, 3, 7, 16}) {
+    long long listed = -1;
+    const HostParticles b = pass(physics::Assembly::blocks, blocks, &listed);
+    const std::size_t n = serial.size();
+    EXPECT_EQ(std::memcmp(serial.force.data(), b.force.data(), n * sizeof(Vec3)), 0) << blocks << " blocks";
+    EXPECT_EQ(std::memcmp(serial.torque.data(), b.torque.data(), n * sizeof(Vec3)), 0) << blocks << " blocks";
+    if (blocks == 1) EXPECT_EQ(listed, 0);
+    else EXPECT_GT(listed, 0) << blocks << " blocks: no share was listed, the merge went untested";
+  }
 }

@@ -1,7 +1,10 @@
 #include "physics/contact_forces.hpp"
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
 #include <memory>
+#include <vector>
 #include <stdexcept>
 #include <string>
 
@@ -159,13 +162,23 @@ void ContactForces::install_list(const neighbor::NeighborList& list, const SlotV
       "polydem::slot_rows", Kokkos::RangePolicy<ExecSpace>(0, list.count), KOKKOS_LAMBDA(const int i) {
         for (int s = offsets(i); s < offsets(i + 1); ++s) slot_row(s) = i;
       });
+
+  // The blocks assembly's index: where each particle is a partner first (the reverse index is in
+  // slot order), and room for every block's list of slots whose partner an earlier block holds.
+  first_partner_slot_ = IndexView(Kokkos::ViewAllocateWithoutInitializing("first_partner_slot"), list.count);
+  listed_slots_ = IndexView(Kokkos::ViewAllocateWithoutInitializing("listed_slots"), pairs);
+  const IndexView first = first_partner_slot_, reverse_offsets = reverse_offsets_, reverse_slots = reverse_slots_;
+  Kokkos::parallel_for(
+      "polydem::first_partner_slots", Kokkos::RangePolicy<ExecSpace>(0, list.count), KOKKOS_LAMBDA(const int j) {
+        first(j) = reverse_offsets(j) < reverse_offsets(j + 1) ? reverse_slots(reverse_offsets(j)) : INT_MAX;
+      });
 }
 
 Assembly ContactForces::assembly_in_use() const {
   constexpr bool host_memory = Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
   if (!host_memory) return Assembly::gather;
   if (assembly_ != Assembly::automatic) return assembly_;
-  return ExecSpace().concurrency() == 1 ? Assembly::serial : Assembly::lanes;
+  return ExecSpace().concurrency() == 1 ? Assembly::serial : Assembly::blocks;
 }
 
 //! The host pass's scratch: one lane per list slot of a chunk of the list, structure of arrays,
@@ -300,6 +313,33 @@ struct PartnerSums {
   }
 };
 
+//! The blocks assembly's partner: the share goes to j's sum at once when this block holds j's
+//! first slot as a partner (then no earlier block adds to j), else it is stored per slot and the
+//! slot listed, for ContactForces::compute_blocks to add after every block, in slot order.
+struct BlockPartner {
+  Untracked<double* [6]> sums;
+  Untracked<const int*> first_partner_slot;
+  UntrackedSlots slot_force, torque_on_j;
+  Untracked<int*> listed;  //!< this block's list: listed(block_first_slot + k), k < *count
+  int block_first_slot;
+  int* count;
+  void release(int, int) const {}  // a slot out of contact adds nothing
+  void operator()(int s, int j, const ContactLanes& l, int m) const {
+    if (first_partner_slot(j) >= block_first_slot) {
+      for (int d = 0; d < 3; ++d) {
+        sums(j, d) = sums(j, d) - l.force_on_i[d][m];
+        sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][m];
+      }
+      return;
+    }
+    for (int d = 0; d < 3; ++d) {
+      slot_force(s, d) = l.force_on_i[d][m];
+      torque_on_j(s, d) = l.torque_on_j[d][m];
+    }
+    listed(block_first_slot + (*count)++) = s;
+  }
+};
+
 struct SlotTorques {
   UntrackedSlots torque_on_j;
   void release(int first, int count) const {  // every slot of the chunk; contacts overwrite theirs
@@ -381,11 +421,84 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
     }
 }
 
+// Host threads: blocks of rows with about equal slots, each through the serial lane pass; then
+// the listed shares in slot order (block by block, each list in slot order), then the partner
+// sums added to the particles. Every partner sum gets its shares in slot order starting from
+// zero, as in the serial pass: the same bits, whatever the block count.
+void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
+                                   bool keep_slot_forces) {
+  const int rows = list_.count;
+  if (static_cast<int>(partner_sums_.extent(0)) < rows)
+    partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
+  const auto partner = partner_sums_;
+  const auto offsets = list_.offsets;
+  const int pairs = list_.pairs();
+  // Two blocks per thread, taken dynamically: a thread the host stalls holds up less of the pass.
+  const int blocks =
+      rows == 0 ? 0 : block_count_ > 0 ? block_count_ : 2 * Kokkos::DefaultHostExecutionSpace().concurrency();
+  std::vector<int> first_row(static_cast<std::size_t>(blocks) + 1, rows), listed(static_cast<std::size_t>(blocks), 0);
+  for (int b = 0; b < blocks; ++b) {  // the first row whose slots start at or after b / blocks of them
+    const long long target = static_cast<long long>(pairs) * b / blocks;
+    first_row[static_cast<std::size_t>(b)] =
+        static_cast<int>(std::lower_bound(offsets.data(), offsets.data() + rows, target) - offsets.data());
+  }
+  const HertzMindlinParams params = params_;
+  const LaneViews views(p, list_, slot_row_, history_, slot_force_);
+  const Untracked<double* [6]> sums(partner);
+  const Untracked<const int*> first_partner(first_partner_slot_);
+  const UntrackedSlots slot_force(slot_force_), torque_on_j(slot_torque_j_);
+  const Untracked<int*> listed_slots(listed_slots_);
+  int* const listed_count = listed.data();
+  const int* const block_row = first_row.data();
+  Kokkos::parallel_for(
+      "polydem::hertz_mindlin_blocks",
+      Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace, Kokkos::Schedule<Kokkos::Dynamic>>(0, blocks),
+      [=](const int k) {
+        // Last block first: one thread then takes them in the order least like slot order, so a
+        // share summed out of turn would change bits (and fail the assembly tests).
+        const int b = blocks - 1 - k;
+        ContactLanes lanes;  // 30 KB on this thread's stack
+        const BlockPartner share{sums,         first_partner, slot_force, torque_on_j, listed_slots,
+                                 offsets(block_row[b]), listed_count + b};
+        lane_pass(params, views, box, dt, advance_history, keep_slot_forces, block_row[b], block_row[b + 1], lanes,
+                  share);
+      });
+  // The listed shares: block 0 lists none (it holds the first slot of every partner it meets).
+  const auto neighbors = list_.neighbors;
+  listed_shares_ = 0;
+  for (int b = 0; b < blocks; ++b) listed_shares_ += listed[static_cast<std::size_t>(b)];
+  for (int b = 1; b < blocks; ++b)
+    for (int k = 0, begin = offsets(first_row[static_cast<std::size_t>(b)]); k < listed[static_cast<std::size_t>(b)];
+         ++k) {
+      const int s = listed_slots_(begin + k), j = neighbors(s);
+      for (int d = 0; d < 3; ++d) {
+        partner(j, d) = partner(j, d) - slot_force_(s, d);
+        partner(j, 3 + d) = partner(j, 3 + d) + slot_torque_j_(s, d);
+      }
+    }
+  slot_forces_kept_ = keep_slot_forces || !advance_history;
+  const VectorView force = p.force, torque = p.torque;
+  Kokkos::parallel_for(
+      "polydem::add_partner_sums", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, rows),
+      [=](const int j) {
+        for (int d = 0; d < 3; ++d) {
+          force(j, d) += partner(j, d);
+          torque(j, d) += partner(j, 3 + d);
+          partner(j, d) = 0.0;
+          partner(j, 3 + d) = 0.0;
+        }
+      });
+}
+
 void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
                             bool keep_slot_forces) {
   const Assembly assembly = assembly_in_use();
   if (assembly == Assembly::serial) {
     compute_serial(p, box, dt, advance_history, keep_slot_forces);
+    return;
+  }
+  if (assembly == Assembly::blocks) {
+    compute_blocks(p, box, dt, advance_history, keep_slot_forces);
     return;
   }
   slot_forces_kept_ = true;  // the gather reads them: every other path stores them

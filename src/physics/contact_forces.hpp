@@ -59,18 +59,28 @@ struct ContactLanes;
 //! How the pass runs and how the partner's share of each pair reaches it (see above):
 //! gather: the device pass, one row per thread, then the transposed gather (every backend);
 //! lanes: host threads, blocks of rows through the vectorised lane pass, then the same gather;
-//! serial: one host thread, the lane pass with the partner's share summed at once.
-//! All three give the same bits.
-enum class Assembly { automatic, gather, serial, lanes };
+//! serial: one host thread, the lane pass with the partner's share summed at once;
+//! blocks: host threads, contiguous blocks of rows through the serial pass; a partner's share is
+//! summed at once by the block that holds the partner's first slot (no earlier block adds to
+//! it), and the few others are listed and added after every block, in slot order.
+//! All four give the same bits.
+enum class Assembly { automatic, gather, serial, lanes, blocks };
 
 class ContactForces {
  public:
   explicit ContactForces(const HertzMindlinParams& params) : params_(params) {}
 
-  //! automatic: with host memory, serial for one thread and lanes for more; gather on a device.
+  //! automatic: with host memory, serial for one thread and blocks for more (on two threads ~30 %
+  //! faster than lanes, whose per-slot stores and gather cost more than the listed shares);
+  //! gather on a device.
   void set_assembly(Assembly assembly) { assembly_ = assembly; }
   //! The path compute() takes now.
   Assembly assembly_in_use() const;
+  //! Blocks assembly: the number of row blocks (0: two per host thread). Any count gives the
+  //! same bits; more blocks balance threads better and list more shares.
+  void set_block_count(int blocks) { block_count_ = blocks; }
+  //! Blocks assembly: shares of the last pass listed and added after the blocks.
+  long long listed_shares() const { return listed_shares_; }
 
   const HertzMindlinParams& params() const { return params_; }
   void set_friction(double friction) { params_.friction = friction; }
@@ -131,17 +141,24 @@ class ContactForces {
  private:
   void compute_serial(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
                       bool keep_slot_forces);
+  void compute_blocks(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
+                      bool keep_slot_forces);
   HertzMindlinParams params_;
   neighbor::NeighborList list_;
   SlotVectorView history_;
   SlotVectorView slot_force_;     //!< force on i of the slot's pair (the partner j gets minus it)
   SlotVectorView slot_torque_j_;  //!< torque on the partner j (gather assembly)
   bool slot_forces_kept_ = true;
+  int block_count_ = 0;
+  long long listed_shares_ = 0;
   Assembly assembly_ = Assembly::automatic;
   Kokkos::View<double* [6], MemSpace> partner_sums_;  //!< serial assembly: force and torque on each j
   std::shared_ptr<ContactLanes> lanes_;                //!< serial assembly: scratch (copies share it)
   Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
   Kokkos::View<int*, MemSpace> slot_row_;                          //!< the row i of each slot
+  //! Blocks assembly: each particle's first slot as a partner j (INT_MAX: none), and the listed
+  //! slots of each block (block b's list starts at its first slot).
+  Kokkos::View<int*, MemSpace> first_partner_slot_, listed_slots_;
 };
 
 }  // namespace polydem::physics
