@@ -8,7 +8,7 @@
 //
 //   build/perf/step_loop_bench --data FILE [--n 1e5,1e6,1e7] [--steps 1000,400,100] [--warmup 20]
 //        [--max-seconds 60] [--skin 0.2] [--rate-i 1e-2] [--method multi] [--psd log] [--csv FILE]
-//        [--assembly automatic|serial|lanes|blocks|gather]
+//        [--assembly automatic|serial|lanes|blocks|gather] [--blocks 0]
 //
 // --data: a periodic packing (LAMMPS data file, atom_style sphere; perf/data/A10.n2000.data, the
 // paper's A10 sample compressed to p' = 100 kPa), tiled by its period to the nearest N of each
@@ -17,7 +17,7 @@
 // automatic time step, skin = --skin d_min, constant-volume deformation (z shortening at the
 // axial rate of I_dmax = --rate-i for p' = 100 kPa, x and y lengthening at half of it).
 // --assembly: how the host force pass assembles the pair shares (physics/contact_forces.hpp; the
-// same bits each way). --steps: one count for every N or one per N; a size stops early (at a 100-step boundary) once
+// same bits each way); --blocks: the blocks assembly's block count (0: two per thread). --steps: one count for every N or one per N; a size stops early (at a 100-step boundary) once
 // its timed loop passes --max-seconds. Prints one line per N and appends a row per N to --csv
 // (the step_bench.csv columns, then the time split and more). Like step_bench's 300-1000 step
 // runs, short runs may see no rebuild after the set-up one: "build_seconds" is the wall time of
@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
   int status = 0;
   {
     std::string data, method = "multi", csv, psd = "log", assembly = "automatic";
+    int blocks = 0;
     std::vector<double> sizes{1e5, 1e6, 1e7}, steps_list{1000, 400, 100};
     int warmup = 20;
     double max_seconds = 60.0, skin_fraction = 0.2, rate_i = 1e-2;
@@ -125,6 +126,7 @@ int main(int argc, char** argv) {
       else if (key == "--psd") psd = value;
       else if (key == "--csv") csv = value;
       else if (key == "--assembly") assembly = value;
+      else if (key == "--blocks") blocks = std::stoi(value);
       else {
         std::fprintf(stderr, "step_loop_bench: unknown option %s\n", key.c_str());
         status = 2;
@@ -186,6 +188,7 @@ int main(int argc, char** argv) {
           {"gather", physics::Assembly::gather}};
       if (!assemblies.count(assembly)) throw std::runtime_error("--assembly: unknown '" + assembly + "'");
       contacts->forces().set_assembly(assemblies.at(assembly));
+      contacts->forces().set_block_count(blocks);
       sim.add_module(contacts);
       const std::int64_t steps = static_cast<std::int64_t>(steps_list.size() == 1 ? steps_list[0] : steps_list[s]);
       try {
