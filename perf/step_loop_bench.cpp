@@ -220,10 +220,14 @@ int main(int argc, char** argv) {
         const double rate_ps = static_cast<double>(n) * static_cast<double>(done) / seconds;
         std::printf("  N %lld (%d x %d x %d tiles): %lld steps in %.4g s, %.4g particle-steps/s; neighbor %.3g / "
                     "force %.3g / comm %.3g / other %.3g s, %lld rebuilds; set-up %.3g s (list build %.3g s); %.2f pairs, "
-                    "%.2f contacts per particle; dt %.4g s\n",
+                    "%.2f contacts per particle; dt %.4g s",
                     n, counts[0], counts[1], counts[2], static_cast<long long>(done), seconds, rate_ps, neighbor, force,
                     comm_s, other, rebuilds, setup_seconds, build_seconds, pairs / n, 2.0 * check.contacts / n,
                     sim.state().timestep);
+        if (contacts->forces().assembly_in_use() == physics::Assembly::blocks)
+          std::printf("; %.1f %% of the slots' shares listed (blocks assembly)",
+                      100.0 * static_cast<double>(contacts->forces().listed_shares()) / pairs);
+        std::printf("\n");
         std::fflush(stdout);
         if (out) {
           std::fprintf(out, "polydem,%s,%s,%.4g,%lld,1,%d,%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld,%s,%.6g,%.6g,%.4f,%.4f\n",
