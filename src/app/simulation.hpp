@@ -88,7 +88,9 @@ class Simulation {
   //! Before continuing a checkpointed run: modules' resume() only; forces come from the checkpoint.
   void resume();
   //! Advance `steps` steps (fewer if a module asks to stop); returns the steps taken. On return
-  //! the state is complete (forces, per-contact forces and velocities of the last step).
+  //! the velocities are complete (the last final kick is taken), and the per-contact forces are
+  //! kept when the run took all its steps or a module said it reads the last one (a stop for a
+  //! signal or the wall-time budget may leave them out; contact sums then refuse to run).
   std::int64_t run(std::int64_t steps);
 
  private:
