@@ -396,6 +396,22 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
   while (row < row_end) finish_row();
 }
 
+//! The host passes' last sweep: each partner sum added to its particle and cleared (so that the
+//! sums are all zero between passes; they are allocated so).
+void add_partner_sums(const Kokkos::View<double* [6], MemSpace>& partner, Particles& p, int rows) {
+  const VectorView force = p.force, torque = p.torque;
+  Kokkos::parallel_for(
+      "polydem::add_partner_sums", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, rows),
+      [=](const int j) {
+        for (int d = 0; d < 3; ++d) {
+          force(j, d) += partner(j, d);
+          torque(j, d) += partner(j, 3 + d);
+          partner(j, d) = 0.0;
+          partner(j, 3 + d) = 0.0;
+        }
+      });
+}
+
 }  // namespace
 
 // One thread: one lane pass over all rows with the partner's share summed at once, then the
@@ -411,14 +427,7 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
   lane_pass(params_, LaneViews(p, list_, slot_row_, history_, slot_force_), box, dt, advance_history,
             keep_slot_forces, 0, rows, *lanes_, PartnerSums{partner});
   slot_forces_kept_ = keep_slot_forces || !advance_history;
-  const VectorView force = p.force, torque = p.torque;
-  for (int j = 0; j < rows; ++j)
-    for (int d = 0; d < 3; ++d) {
-      force(j, d) += partner(j, d);
-      torque(j, d) += partner(j, 3 + d);
-      partner(j, d) = 0.0;
-      partner(j, 3 + d) = 0.0;
-    }
+  add_partner_sums(partner, p, rows);
 }
 
 // Host threads: blocks of rows with about equal slots, each through the serial lane pass; then
@@ -477,17 +486,7 @@ void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double 
       }
     }
   slot_forces_kept_ = keep_slot_forces || !advance_history;
-  const VectorView force = p.force, torque = p.torque;
-  Kokkos::parallel_for(
-      "polydem::add_partner_sums", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, rows),
-      [=](const int j) {
-        for (int d = 0; d < 3; ++d) {
-          force(j, d) += partner(j, d);
-          torque(j, d) += partner(j, 3 + d);
-          partner(j, d) = 0.0;
-          partner(j, 3 + d) = 0.0;
-        }
-      });
+  add_partner_sums(partner, p, rows);
 }
 
 void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
