@@ -50,6 +50,31 @@ SimulationState two_particles() {
   return s;
 }
 
+//! One step of a deforming box with gravity, for the fused-sweep tests: particle 0 frozen (moves
+//! by its velocity, not kicked), particle 1 free under a force and a torque.
+struct DeformingStep {
+  HostParticles particles;
+  PeriodicBox before, after;
+  double dt = 1e-2;
+  VelocityVerlet verlet;
+};
+
+DeformingStep deforming_step() {
+  const SimulationState s = two_particles();
+  DeformingStep step;
+  step.particles = s.particles.copy_to_host();
+  step.particles.flags[0] = particle_flag::frozen;
+  step.particles.force[1] = Vec3{{2.0, -1.0, 0.25}};
+  step.particles.torque[1] = Vec3{{0.1, 0.2, -0.3}};
+  step.before = s.box;
+  step.before.strain_rate = Vec3{{0.3, 0.3, -0.6}};
+  step.after = deformed(step.before, step.dt);
+  IntegratorSettings settings;
+  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
+  step.verlet = VelocityVerlet(settings);
+  return step;
+}
+
 }  // namespace
 
 TEST(Integrator, FreeFlightIsStraightLine) {
@@ -116,19 +141,12 @@ TEST(Integrator, FrozenParticleKeepsPrescribedVelocity) {
 TEST(Integrator, FusedKickDriftRemapEqualsTheSeparateSweepsBitwise) {
   // The run loop takes the half kick, drift and affine remap of a deforming box in one sweep;
   // it must be the same operations as the kick-drift sweep followed by remap_positions_affine.
-  SimulationState s = two_particles();
-  HostParticles h = s.particles.copy_to_host();
-  h.flags[0] = particle_flag::frozen;  // moves by its velocity, not kicked
-  h.force[1] = Vec3{{2.0, -1.0, 0.25}};
-  h.torque[1] = Vec3{{0.1, 0.2, -0.3}};
+  const DeformingStep step = deforming_step();
+  HostParticles h = step.particles;
   h.position[1] = Vec3{{37.1, -12.9, 88.3}};
-  PeriodicBox before = s.box;
-  before.strain_rate = Vec3{{0.3, 0.3, -0.6}};
-  const double dt = 1e-2;
-  const PeriodicBox after = deformed(before, dt);
-  IntegratorSettings settings;
-  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
-  const VelocityVerlet verlet(settings);
+  const PeriodicBox &before = step.before, &after = step.after;
+  const double dt = step.dt;
+  const VelocityVerlet& verlet = step.verlet;
 
   Particles fused, separate;
   fused.copy_from_host(h);
@@ -148,23 +166,16 @@ TEST(Integrator, FinishingTheLastStepInTheFirstSweepEqualsTheFinalKickThenTheSwe
   // When nothing reads a step's final velocities, the run loop leaves its final half kick to the
   // next step's first sweep. That must be the operations of final_integrate then
   // initial_integrate: free, frozen and fixed-rotation particles, gravity, a deforming box.
-  SimulationState s = two_particles();
-  HostParticles h = s.particles.copy_to_host();
+  const DeformingStep step = deforming_step();
+  HostParticles h = step.particles;
   h.add_sphere(3, Vec3{{-7.0, 3.0, 1.0}}, 0.15, 1000.0);
-  h.flags[0] = particle_flag::frozen;
   h.flags[2] = particle_flag::fixed_rotation;
-  h.force[1] = Vec3{{2.0, -1.0, 0.25}};
-  h.torque[1] = Vec3{{0.1, 0.2, -0.3}};
   h.force[2] = Vec3{{-0.7, 0.3, 1.1}};
   h.torque[2] = Vec3{{0.4, -0.2, 0.1}};
   h.angular_velocity[2] = Vec3{{1.0, 2.0, 3.0}};
-  PeriodicBox before = s.box;
-  before.strain_rate = Vec3{{0.3, 0.3, -0.6}};
-  const double dt = 1e-2;
-  const PeriodicBox after = deformed(before, dt);
-  IntegratorSettings settings;
-  settings.gravity = Vec3{{0.0, 0.0, -9.81}};
-  const VelocityVerlet verlet(settings);
+  const PeriodicBox &before = step.before, &after = step.after;
+  const double dt = step.dt;
+  const VelocityVerlet& verlet = step.verlet;
 
   Particles folded, separate;
   folded.copy_from_host(h);

@@ -414,15 +414,19 @@ void add_partner_sums(const Kokkos::View<double* [6], MemSpace>& partner, Partic
 
 }  // namespace
 
+// All zero between passes: allocated so, and add_partner_sums() clears what it adds.
+const Kokkos::View<double* [6], MemSpace>& ContactForces::partner_sums(int rows) {
+  if (static_cast<int>(partner_sums_.extent(0)) < rows)
+    partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
+  return partner_sums_;
+}
+
 // One thread: one lane pass over all rows with the partner's share summed at once, then the
 // partner sums added to the particles (the gather's order, so the same bits).
 void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
                                    bool keep_slot_forces) {
   const int rows = list_.count;
-  if (static_cast<int>(partner_sums_.extent(0)) < rows)
-    partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
-  // partner_sums_ is all zero between passes (allocated so; the last loop clears what it adds).
-  const auto partner = partner_sums_;
+  const auto partner = partner_sums(rows);
   if (!lanes_) lanes_ = std::make_shared<ContactLanes>();
   lane_pass(params_, LaneViews(p, list_, slot_row_, history_, slot_force_), box, dt, advance_history,
             keep_slot_forces, 0, rows, *lanes_, PartnerSums{partner});
@@ -437,15 +441,17 @@ void ContactForces::compute_serial(Particles& p, const PeriodicBox& box, double 
 void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
                                    bool keep_slot_forces) {
   const int rows = list_.count;
-  if (static_cast<int>(partner_sums_.extent(0)) < rows)
-    partner_sums_ = Kokkos::View<double* [6], MemSpace>("partner_sums", rows);
-  const auto partner = partner_sums_;
+  const auto partner = partner_sums(rows);
   const auto offsets = list_.offsets;
   const int pairs = list_.pairs();
   // Two blocks per thread, taken dynamically: a thread the host stalls holds up less of the pass.
   const int blocks =
       rows == 0 ? 0 : block_count_ > 0 ? block_count_ : 2 * Kokkos::DefaultHostExecutionSpace().concurrency();
-  std::vector<int> first_row(static_cast<std::size_t>(blocks) + 1, rows), listed(static_cast<std::size_t>(blocks), 0);
+  // Kept between passes: nothing is allocated per step once the block count is set.
+  std::vector<int>& first_row = block_first_row_;
+  std::vector<int>& listed = block_listed_;
+  first_row.assign(static_cast<std::size_t>(blocks) + 1, rows);
+  listed.assign(static_cast<std::size_t>(blocks), 0);
   for (int b = 0; b < blocks; ++b) {  // the first row whose slots start at or after b / blocks of them
     const long long target = static_cast<long long>(pairs) * b / blocks;
     first_row[static_cast<std::size_t>(b)] =

@@ -18,6 +18,7 @@
 //! (the lane pass). The device pass branches per pair instead; all paths do the same operations
 //! per pair, so the same bits.
 #include <memory>
+#include <vector>
 
 #include "core/box.hpp"
 #include "core/pair_records.hpp"
@@ -143,6 +144,8 @@ class ContactForces {
                       bool keep_slot_forces);
   void compute_blocks(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
                       bool keep_slot_forces);
+  //! The host passes' partner sums, grown to `rows` if needed.
+  const Kokkos::View<double* [6], MemSpace>& partner_sums(int rows);
   HertzMindlinParams params_;
   neighbor::NeighborList list_;
   SlotVectorView history_;
@@ -159,6 +162,7 @@ class ContactForces {
   //! Blocks assembly: each particle's first slot as a partner j (INT_MAX: none), and the listed
   //! slots of each block (block b's list starts at its first slot).
   Kokkos::View<int*, MemSpace> first_partner_slot_, listed_slots_;
+  std::vector<int> block_first_row_, block_listed_;  //!< per block: first row, shares listed
 };
 
 }  // namespace polydem::physics
