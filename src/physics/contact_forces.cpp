@@ -188,11 +188,15 @@ struct ContactLanes {
   // Each array one cache line longer than the chunk: arrays 2 KiB apart would all map to the
   // same L1 sets, and the lane loop touches all of them at the same index.
   static constexpr int kStride = kSlots + 8;
-  //! out, for the slots in contact only: what the slot's pair does
+  //! out, contact t of the chunk (in slot order): what its pair does, and its new tangential
+  //! history. Stored in contact order, not by slot: contiguous vector stores instead of
+  //! scatters (a vector scatter costs about twice the micro-operations of a gather).
   double force_on_i[3][kStride], torque_on_i[3][kStride], torque_on_j[3][kStride];
+  double history[3][kStride];
   int touching[kStride];                        //!< the candidate test: δ > 0
   double branch[3][kStride], distance2[kStride];  //!< its minimum image x_i − x_j, squared norm
   int contact_slot[kStride];                    //!< the slots in contact (lane m), packed
+  int contact_rank[kStride];                    //!< lane m's contact t, if it is one
 };
 
 namespace {
@@ -222,9 +226,10 @@ struct LaneViews {
 //! slots in contact packed, in slot order; (3) the law, one vector loop over them (no lane
 //! spent on a slot out of contact: in a list with a skin many are, 2 % to 57 % in the
 //! step_bench packings; and two shorter loops spill fewer registers than one: the packed pass
-//! was 5 to 16 % faster than one loop over every slot, even at 98 % in contact); (4) the slots
-//! out of contact get +0 for history and force (the spring released), as the device pass writes.
-//! Returns the number of contacts; the lane outputs are those of lanes l.contact_slot[0 ..).
+//! was 5 to 16 % faster than one loop over every slot, even at 98 % in contact), its outputs in
+//! contact order; (4) one vector loop over the slots again: history and slot force stored from
+//! those outputs, +0 for the slots out of contact (the spring released), as the device pass writes.
+//! Returns the number of contacts; lane output t is that of slot first + l.contact_slot[t].
 //! Without `keep_slot_forces` the slot forces are not stored (the caller sums the lane outputs).
 template <bool advance_history, bool keep_slot_forces>
 int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
@@ -248,6 +253,7 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
   int contacts = 0;
   for (int m = 0; m < count; ++m) {  // packing without a branch
     l.contact_slot[contacts] = m;
+    l.contact_rank[m] = contacts;
     contacts += l.touching[m];
   }
 #pragma GCC ivdep
@@ -269,31 +275,27 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
     Vec3 displacement = load3(history, s);
     const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
     if (advance_history) {
-      history(s, 0) = displacement[0];
-      history(s, 1) = displacement[1];
-      history(s, 2) = displacement[2];
+      l.history[0][t] = displacement[0];
+      l.history[1][t] = displacement[1];
+      l.history[2][t] = displacement[2];
     }
-    if (keep_slot_forces) {
-      slot_force(s, 0) = r.force_on_i[0];
-      slot_force(s, 1) = r.force_on_i[1];
-      slot_force(s, 2) = r.force_on_i[2];
-    }
-    l.force_on_i[0][m] = r.force_on_i[0];
-    l.force_on_i[1][m] = r.force_on_i[1];
-    l.force_on_i[2][m] = r.force_on_i[2];
-    l.torque_on_i[0][m] = r.torque_on_i[0];
-    l.torque_on_i[1][m] = r.torque_on_i[1];
-    l.torque_on_i[2][m] = r.torque_on_i[2];
-    l.torque_on_j[0][m] = r.torque_on_j[0];
-    l.torque_on_j[1][m] = r.torque_on_j[1];
-    l.torque_on_j[2][m] = r.torque_on_j[2];
+    l.force_on_i[0][t] = r.force_on_i[0];
+    l.force_on_i[1][t] = r.force_on_i[1];
+    l.force_on_i[2][t] = r.force_on_i[2];
+    l.torque_on_i[0][t] = r.torque_on_i[0];
+    l.torque_on_i[1][t] = r.torque_on_i[1];
+    l.torque_on_i[2][t] = r.torque_on_i[2];
+    l.torque_on_j[0][t] = r.torque_on_j[0];
+    l.torque_on_j[1][t] = r.torque_on_j[1];
+    l.torque_on_j[2][t] = r.torque_on_j[2];
   }
 #pragma GCC ivdep
-  for (int m = 0; m < count; ++m) {  // the slots out of contact: springs released, no force
+  for (int m = 0; m < count; ++m) {  // the new histories; the slots out of contact: springs released, no force
     const bool touching = l.touching[m];
+    const int t = l.contact_rank[m];
     for (int d = 0; d < 3; ++d) {
-      if (advance_history) history(first + m, d) = touching ? history(first + m, d) : 0.0;
-      if (keep_slot_forces) slot_force(first + m, d) = touching ? slot_force(first + m, d) : 0.0;
+      if (advance_history) history(first + m, d) = touching ? l.history[d][t] : 0.0;
+      if (keep_slot_forces) slot_force(first + m, d) = touching ? l.force_on_i[d][t] : 0.0;
     }
   }
   return contacts;
@@ -387,10 +389,10 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
       const int m = l.contact_slot[t], s = first + m;
       while (offsets(row + 1) <= s) finish_row();
       for (int d = 0; d < 3; ++d) {
-        force_i[d] = force_i[d] + l.force_on_i[d][m];
-        torque_i[d] = torque_i[d] + l.torque_on_i[d][m];
+        force_i[d] = force_i[d] + l.force_on_i[d][t];
+        torque_i[d] = torque_i[d] + l.torque_on_i[d][t];
       }
-      partner(s, neighbors(s), l, m);
+      partner(s, neighbors(s), l, t);
     }
   }
   while (row < row_end) finish_row();
