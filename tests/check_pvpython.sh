@@ -92,6 +92,13 @@ if [ $rc -ne 0 ] && [ $own_x = yes ] && grep -q 'bad X server connection' "$work
   echo "check_pvpython.sh: ParaView could not connect to $DISPLAY; once more on a new Xvfb"
   stop_xvfb
   if start_xvfb retry; then render; rc=$?; fi
+  if [ $rc -ne 0 ] && grep -q 'bad X server connection' "$work/pv.log"; then
+    grep -v -E '^\s*[0-9]+\s+0x' "$work/pv.log" | tail -n 20
+    tail -n 20 "$work/xvfb.log"
+    # The X server answered xdpyinfo but not ParaView, twice: not a fault of what is tested here.
+    echo "check_pvpython.sh: SKIPPED: ParaView could not connect to a running Xvfb (twice; logs in $work)"
+    exit 77
+  fi
 fi
 # ParaView's log is long (stack traces on a crash): keep the lines that say what happened.
 grep -v -E '^\s*[0-9]+\s+0x' "$work/pv.log" | tail -n 40
