@@ -290,7 +290,7 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
     l.torque_on_j[2][t] = r.torque_on_j[2];
   }
 #pragma GCC ivdep
-  for (int m = 0; m < count; ++m) {  // the new histories; the slots out of contact: springs released, no force
+  for (int m = 0; m < count; ++m) {  // by slot: the new histories; out of contact, springs released
     const bool touching = l.touching[m];
     const int t = l.contact_rank[m];
     for (int d = 0; d < 3; ++d) {
@@ -302,15 +302,15 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
 }
 
 //! What the host lane pass does with the partner's share of a contact (slot s, partner j, lane
-//! m): add it to j's partner sum at once (one thread), or store it per slot for the gather (and
-//! +0 for the chunk's slots out of contact, as the device pass stores).
+//! output t): add it to j's partner sum at once (one thread), or store it per slot for the gather
+//! (and +0 for the chunk's slots out of contact, as the device pass stores).
 struct PartnerSums {
   Untracked<double* [6]> sums;
   void release(int, int) const {}  // a slot out of contact adds nothing
-  void operator()(int, int j, const ContactLanes& l, int m) const {
+  void operator()(int, int j, const ContactLanes& l, int t) const {
     for (int d = 0; d < 3; ++d) {
-      sums(j, d) = sums(j, d) - l.force_on_i[d][m];
-      sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][m];
+      sums(j, d) = sums(j, d) - l.force_on_i[d][t];
+      sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][t];
     }
   }
 };
@@ -326,17 +326,17 @@ struct BlockPartner {
   int block_first_slot;
   int* count;
   void release(int, int) const {}  // a slot out of contact adds nothing
-  void operator()(int s, int j, const ContactLanes& l, int m) const {
+  void operator()(int s, int j, const ContactLanes& l, int t) const {
     if (first_partner_slot(j) >= block_first_slot) {
       for (int d = 0; d < 3; ++d) {
-        sums(j, d) = sums(j, d) - l.force_on_i[d][m];
-        sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][m];
+        sums(j, d) = sums(j, d) - l.force_on_i[d][t];
+        sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][t];
       }
       return;
     }
     for (int d = 0; d < 3; ++d) {
-      slot_force(s, d) = l.force_on_i[d][m];
-      torque_on_j(s, d) = l.torque_on_j[d][m];
+      slot_force(s, d) = l.force_on_i[d][t];
+      torque_on_j(s, d) = l.torque_on_j[d][t];
     }
     listed(block_first_slot + (*count)++) = s;
   }
@@ -348,8 +348,8 @@ struct SlotTorques {
     for (int d = 0; d < 3; ++d)
       for (int s = first; s < first + count; ++s) torque_on_j(s, d) = 0.0;
   }
-  void operator()(int s, int, const ContactLanes& l, int m) const {
-    for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][m];
+  void operator()(int s, int, const ContactLanes& l, int t) const {
+    for (int d = 0; d < 3; ++d) torque_on_j(s, d) = l.torque_on_j[d][t];
   }
 };
 
@@ -474,7 +474,7 @@ void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double 
         // Last block first: one thread then takes them in the order least like slot order, so a
         // share summed out of turn would change bits (and fail the assembly tests).
         const int b = blocks - 1 - k;
-        ContactLanes lanes;  // 30 KB on this thread's stack
+        ContactLanes lanes;  // 37 KB on this thread's stack
         const BlockPartner share{sums,         first_partner, slot_force, torque_on_j, listed_slots,
                                  offsets(block_row[b]), listed_count + b};
         lane_pass(params, views, box, dt, advance_history, keep_slot_forces, block_row[b], block_row[b + 1], lanes,
@@ -521,7 +521,7 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
     Kokkos::parallel_for(
         "polydem::hertz_mindlin_lanes", Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace>(0, blocks),
         [=](const int b) {
-          ContactLanes lanes;  // 30 KB on this thread's stack
+          ContactLanes lanes;  // 37 KB on this thread's stack
           const int row_end = (b + 1) * kRowsPerBlock < rows ? (b + 1) * kRowsPerBlock : rows;
           lane_pass(params, views, box, dt, advance_history, true, b * kRowsPerBlock, row_end, lanes, partner);
         });
