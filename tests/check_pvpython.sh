@@ -29,9 +29,9 @@ rm -rf "$work"
 mkdir -p "$work"
 png=$work/snapshot_render.png
 
-# Without a display, start our own Xvfb. xvfb-run was not enough (a CI failure): it picks a
-# display number from the lock files in /tmp alone, and after ten failed starts it still runs the
-# command, on a display nobody serves. `Xvfb -displayfd` instead claims a display number it can
+# Without a display, start our own Xvfb. xvfb-run was not enough (a CI run where ParaView found no
+# server, twice; likely because xvfb-run picks a display number from the lock files in /tmp alone,
+# and after ten failed starts still runs the command, on a display nobody serves). `Xvfb -displayfd` instead claims a display number it can
 # really listen on and writes it to the descriptor only once it accepts connections; xdpyinfo then
 # proves that a client gets through before ParaView is started.
 xvfb_pid=""
@@ -86,6 +86,8 @@ render() {
     >"$work/pv.log" 2>&1
 }
 render; rc=$?
+# ParaView's log is long (stack traces on a crash): keep the last lines that say what happened.
+show_pv_log() { grep -v -E '^\s*[0-9]+\s+0x' "$work/pv.log" | tail -n "$1"; }
 # A server that xdpyinfo reached and ParaView then could not: one more try on a new server, for
 # that connection failure only, never for a render error.
 if [ $rc -ne 0 ] && [ $own_x = yes ] && grep -q 'bad X server connection' "$work/pv.log"; then
@@ -93,15 +95,14 @@ if [ $rc -ne 0 ] && [ $own_x = yes ] && grep -q 'bad X server connection' "$work
   stop_xvfb
   if start_xvfb retry; then render; rc=$?; fi
   if [ $rc -ne 0 ] && grep -q 'bad X server connection' "$work/pv.log"; then
-    grep -v -E '^\s*[0-9]+\s+0x' "$work/pv.log" | tail -n 20
+    show_pv_log 20
     tail -n 20 "$work/xvfb.log"
     # The X server answered xdpyinfo but not ParaView, twice: not a fault of what is tested here.
     echo "check_pvpython.sh: SKIPPED: ParaView could not connect to a running Xvfb (twice; logs in $work)"
     exit 77
   fi
 fi
-# ParaView's log is long (stack traces on a crash): keep the lines that say what happened.
-grep -v -E '^\s*[0-9]+\s+0x' "$work/pv.log" | tail -n 40
+show_pv_log 40
 if [ $rc -ne 0 ] && [ $own_x = no ] && [ -z "${DISPLAY:-}" ] && grep -q 'bad X server connection' "$work/pv.log"; then
   echo "check_pvpython.sh: $pv has no off-screen rendering and there is no X display: install xvfb" \
        "to run this test"
