@@ -97,6 +97,7 @@ add_library(polydem_lib
   src/neighbor/size_levels.cpp
   src/neighbor/cell_grid.cpp
   src/neighbor/stencil.cpp
+  src/neighbor/cross_level_lists.cpp
   src/neighbor/multi_level_search.cpp
   src/neighbor/brute_force_search.cpp
   src/neighbor/neighbor_search.cpp

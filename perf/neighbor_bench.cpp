@@ -14,7 +14,9 @@
 // generation (two minutes at ratio 100).
 // Methods: bin, multiN (N levels), auto (automatic level count); a suffix sK (multi2s1, auto s2,
 // multi1s2) fixes the subdivision (LevelSpec::subdivision: 1 = full-size cells, 2 = sub-cells
-// wherever the grid allows; default automatic).
+// wherever the grid allows; default automatic). atF1/F2/...: explicit level boundaries
+// (LevelSpec::upper_diameters) at diameters F1 d_max, F2 d_max, ... A final w (multi3w) walks
+// every cross-level stencil (LevelSpec::cross_level_lists off).
 // Threads: OMP_NUM_THREADS. The table's "cpu (s)" column is the process CPU time per build (median):
 // with one thread on a loaded machine it measures the work better than the wall time "build (s)".
 #include <Kokkos_Core.hpp>
@@ -54,13 +56,15 @@ struct Options {
   bool data_only = false;
 };
 
-std::vector<std::string> split(const std::string& s) {
+std::vector<std::string> split_on(const std::string& s, char separator) {
   std::vector<std::string> out;
   std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');)
+  for (std::string item; std::getline(in, item, separator);)
     if (!item.empty()) out.push_back(item);
   return out;
 }
+
+std::vector<std::string> split(const std::string& s) { return split_on(s, ','); }
 
 Options parse(int argc, char** argv) {
   Options o;
@@ -181,14 +185,23 @@ Row run(const std::string& method, const Packing& pack, const Particles& particl
         double ratio, const Options& o) {
   neighbor::LevelSpec spec;
   std::string kind = "multi";
-  std::string base = method;
-  const std::size_t s_at = method.find('s', 1);
-  if (method != "bin" && s_at != std::string::npos) {
-    spec.subdivision = std::stoi(method.substr(s_at + 1));
-    base = method.substr(0, s_at);
+  std::string name = method;
+  if (name.size() > 1 && name.back() == 'w') {  // ...w: walk every cross-level stencil (no lists)
+    spec.cross_level_lists = false;
+    name.pop_back();
+  }
+  const std::size_t s_at = name.find('s', 1);
+  std::string base = name;
+  if (name.rfind("at", 0) == 0) {
+    // at0.2/0.5: explicit level boundaries, as diameters in units of d_max (1 mm)
+    for (const auto& f : split_on(name.substr(2), '/')) spec.upper_diameters.push_back(std::stod(f) * 1e-3);
+    base = "at";
+  } else if (name != "bin" && s_at != std::string::npos) {
+    spec.subdivision = std::stoi(name.substr(s_at + 1));
+    base = name.substr(0, s_at);
   }
   if (base == "bin") kind = "bin";
-  else if (base == "auto") spec.count = 0;
+  else if (base == "auto" || base == "at") spec.count = 0;
   else if (base.rfind("multi", 0) == 0) spec.count = std::stoi(base.substr(5));
   else throw std::runtime_error("unknown method " + method);
   auto search = neighbor::make_neighbor_search(kind, spec);

@@ -238,6 +238,103 @@ TEST(NeighborSearch, SubCellsWhereRequestedAndNeverForBin) {
   EXPECT_NE(table.str().find(" 1\n"), std::string::npos) << table.str();
 }
 
+TEST(NeighborSearch, BinIsTheTextbookLinkCellAndMultiPrunesIt) {
+  // "bin" is the baseline of the speed targets: every particle of the home cell and the
+  // 13 forward cells is a candidate. Count those independently (cells of the grid it reports,
+  // particles binned here): sum over cells c of n_c (n_c - 1) / 2 + n_c * n_c' over the 13
+  // forward neighbours c'. The pruned one grid ("multi", 1 level, full-size cells) finds the
+  // same pairs from fewer candidates.
+  const Config cfg = make_config({"log-linear", 10.0, true}, 4000, 21, 0.1, 4.5);  // 4 cells a side
+  Particles particles;
+  particles.copy_from_host(cfg.host);
+  auto bin = make_neighbor_search("bin");
+  const PairSet expected = oracle_pairs(cfg, cfg.skin);
+  expect_search_matches(*bin, particles, cfg, expected, "bin");
+  const auto levels = dynamic_cast<MultiLevelSearch&>(*bin).level_summaries();
+  ASSERT_EQ(levels.size(), 1u);
+  const LevelSummary& grid = levels[0];
+  ASSERT_EQ(grid.subdivision, 1);
+  ASSERT_TRUE(grid.dense);
+  long long n[3];
+  for (int d = 0; d < 3; ++d) {
+    n[d] = grid.cells[d];
+    ASSERT_GE(n[d], 3) << "the 27 neighbours must be distinct cells";
+    EXPECT_GE(grid.cell_length[d], grid.upper_size * (1.0 - 1e-12));
+  }
+  std::vector<long long> occupancy(static_cast<std::size_t>(n[0] * n[1] * n[2]), 0);
+  auto cell_of = [&](long long c[3]) { return (c[2] * n[1] + c[1]) * n[0] + c[0]; };
+  for (std::size_t i = 0; i < cfg.host.size(); ++i) {
+    const Vec3 x = cfg.box.wrap(cfg.host.position[i]);
+    long long c[3];
+    for (int d = 0; d < 3; ++d) {
+      c[d] = static_cast<long long>(std::floor((x[d] - cfg.box.lo[d]) / (cfg.box.length[d] / n[d])));
+      c[d] = std::min(std::max(c[d], 0LL), n[d] - 1);
+    }
+    ++occupancy[static_cast<std::size_t>(cell_of(c))];
+  }
+  long long textbook = 0;
+  for (long long z = 0; z < n[2]; ++z)
+    for (long long y = 0; y < n[1]; ++y)
+      for (long long x = 0; x < n[0]; ++x) {
+        long long home[3] = {x, y, z};
+        const long long nc = occupancy[static_cast<std::size_t>(cell_of(home))];
+        textbook += nc * (nc - 1) / 2;
+        for (int dz = 0; dz <= 1; ++dz)
+          for (int dy = dz == 0 ? 0 : -1; dy <= 1; ++dy)
+            for (int dx = (dz == 0 && dy == 0) ? 1 : -1; dx <= 1; ++dx) {
+              long long c[3] = {(x + dx + n[0]) % n[0], (y + dy + n[1]) % n[1], (z + dz + n[2]) % n[2]};
+              textbook += nc * occupancy[static_cast<std::size_t>(cell_of(c))];
+            }
+      }
+  EXPECT_EQ(bin->stats().candidates, textbook);
+
+  LevelSpec pruned;
+  pruned.count = 1;
+  pruned.subdivision = 1;
+  MultiLevelSearch one_grid(pruned, "multi");
+  expect_search_matches(one_grid, particles, cfg, expected, "pruned one grid");
+  EXPECT_LT(one_grid.stats().candidates, bin->stats().candidates / 2) << "pruning cut too little";
+}
+
+TEST(NeighborSearch, CrossLevelListsFindTheBruteForcePairSet) {
+  // The coarse levels' stencils listed per cell (cross_level_lists.hpp) against brute force and
+  // against walking them, on grids with 3 or more cells a side and on grids of 2 cells a side
+  // (deduplicated offsets), dense and dilute, with particles across the periodic boundaries.
+  int listed_full = 0, listed_few = 0;
+  struct Setup {
+    Case c;
+    int n;
+    std::uint64_t seed;
+    double skin_fraction, box_margin;
+  };
+  for (const Setup& s : {Setup{{"log-linear", 20.0, true}, 3000, 31, 0.1, 2.6},
+                         Setup{{"log-linear", 100.0, true}, 3000, 32, 0.1, 2.6},
+                         Setup{{"linear", 5.0, false}, 2000, 33, 0.1, 2.6},
+                         Setup{{"log-linear", 5.0, true}, 1200, 34, 0.5, 2.01}}) {
+    const Config cfg = make_config(s.c, s.n, s.seed, s.skin_fraction, s.box_margin);
+    Particles particles;
+    particles.copy_from_host(cfg.host);
+    const PairSet expected = oracle_pairs(cfg, cfg.skin);
+    for (int count = 2; count <= 4; ++count)
+      for (bool lists : {true, false}) {
+        LevelSpec spec;
+        spec.count = count;
+        spec.cross_level_lists = lists;
+        MultiLevelSearch search(spec, "multi");
+        const std::string what = case_name(s.c) + " levels " + std::to_string(count) + (lists ? " listed" : " walked");
+        expect_search_matches(search, particles, cfg, expected, what);
+        for (const LevelSummary& level : search.level_summaries()) {
+          if (!lists) EXPECT_EQ(level.listed_entries, 0) << what;
+          if (level.listed_entries == 0) continue;
+          const bool few = level.cells[0] < 3 || level.cells[1] < 3 || level.cells[2] < 3;
+          ++(few ? listed_few : listed_full);
+        }
+      }
+  }
+  EXPECT_GT(listed_full, 0) << "no level was listed on a grid of 3 or more cells a side";
+  EXPECT_GT(listed_few, 0) << "no level was listed on a grid with a side of under 3 cells";
+}
+
 TEST(NeighborSearch, LevelsAreLogSpacedAndReported) {
   const Config cfg = make_config({"log-linear", 100.0, true}, 3000, 4);
   Particles particles;

@@ -97,7 +97,8 @@ SizeLevels MultiLevelSearch::levels_for(const Particles& particles, double skin,
 // it the list order, the force summation order and so the trajectory. Cost of a count =
 // candidate pairs examined + kAutomaticRowCost candidate-equivalents per stencil row scanned
 // (each level adds a stencil walk in a coarser grid for every finer particle; a row is walked as
-// one or two slot ranges, so its cost hardly depends on its cells). The row cost was fitted on
+// one or two slot ranges, so its cost hardly depends on its cells; reading a listed coarse
+// level's cell list, cross_level_lists.hpp, is one row). The row cost was fitted on
 // the log-diameter packings of perf/neighbor_bench, N = 1e5, one thread (2026-12-14, row-range
 // traversal with per-cell radius pruning): the measured fastest count (1 level at ratio 1.2 and
 // 10, 3 at 100) needs a value between 17 and 46. The best count depends on the size
@@ -165,7 +166,8 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
   levels_ = levels;
   bin_particles(particles, box, skin, levels_, spec_.subdivision, grids_, bins_);
   make_stencils(grids_, stencils_);
-  const PairTraversal traversal(grids_, stencils_, bins_, box, skin, particles);
+  build_cross_level_lists(grids_, stencils_, bins_, box, skin, spec_.cross_level_lists, cross_lists_);
+  const PairTraversal traversal(grids_, stencils_, bins_, cross_lists_, box, skin, particles, spec_.prune);
 
   // Count pass: pairs per row (row = particle index) and candidates examined; the first
   // cache_capacity_ partners of every row go to the cache (slot order).
@@ -209,11 +211,17 @@ void MultiLevelSearch::build_with(const SizeLevels& levels, const Particles& par
   stats_.rows = sums[2];
   stats_.pairs = pairs;
   stats_.levels = levels_.count();
-  stats_.memory_bytes = bins_.memory_bytes() + row_cache_.span() * sizeof(int) +
+  stats_.memory_bytes = bins_.memory_bytes() + cross_lists_.memory_bytes() + row_cache_.span() * sizeof(int) +
                         (list.offsets.span() + list.neighbors.span()) * sizeof(int);
   // Room for about twice the mean row at the next build (the list changes little between builds).
   const int mean_row = n > 0 ? (pairs + n - 1) / n : 0;
   cache_capacity_ = std::max(kMinCacheCapacity, std::min(kMaxCacheCapacity, 2 * mean_row + 2));
+}
+
+std::vector<LevelSummary> MultiLevelSearch::level_summaries() const {
+  std::vector<LevelSummary> rows = summarize(levels_, grids_);
+  for (std::size_t L = 0; L < rows.size(); ++L) rows[L].listed_entries = cross_lists_.level_entries[L];
+  return rows;
 }
 
 void MultiLevelSearch::print_levels(std::ostream& out) const {

@@ -1,10 +1,12 @@
 #pragma once
 //! The hierarchical stencil search ("multi"), and with one level the standard link-cell ("bin").
 //! See size_levels.hpp (levels), cell_grid.hpp (grids, binning, bounded memory), stencil.hpp
-//! (stencils per level pair) and pair_traversal.hpp (the candidate loop).
+//! (stencils per level pair), cross_level_lists.hpp (coarse stencils listed per cell) and
+//! pair_traversal.hpp (the candidate loop).
 #include <vector>
 
 #include "neighbor/cell_grid.hpp"
+#include "neighbor/cross_level_lists.hpp"
 #include "neighbor/neighbor_search.hpp"
 #include "neighbor/stencil.hpp"
 
@@ -23,7 +25,7 @@ class MultiLevelSearch final : public NeighborSearch {
   void print_levels(std::ostream& out) const override;
 
   //! Rows of the level table of the last build.
-  std::vector<LevelSummary> level_summaries() const { return summarize(levels_, grids_); }
+  std::vector<LevelSummary> level_summaries() const;
   //! Level of every particle (by particle index) at the last build or locality_order.
   Kokkos::View<int*, MemSpace> particle_levels() const { return bins_.particle_level; }
 
@@ -52,6 +54,7 @@ class MultiLevelSearch final : public NeighborSearch {
   LevelGrids grids_;
   CellBins bins_;
   StencilTable stencils_;
+  CrossLevelLists cross_lists_;
   //! First partners of every row (by slot) found by the count pass, copied by the fill pass;
   //! rows longer than the capacity are walked again. Kept between builds.
   Kokkos::View<int**, MemSpace> row_cache_;

@@ -14,6 +14,7 @@ std::unique_ptr<NeighborSearch> make_neighbor_search(const std::string& method, 
     LevelSpec single;
     single.count = 1;
     single.subdivision = 1;  // the standard link-cell: cells no smaller than the largest cut-off
+    single.prune = false;    // and every particle of the 14 half-stencil cells a candidate
     return std::make_unique<MultiLevelSearch>(single, "bin");
   }
   if (method == "brute") return std::make_unique<BruteForceSearch>();

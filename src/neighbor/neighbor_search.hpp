@@ -3,7 +3,8 @@
 //!  - "multi": the hierarchical stencil method (size levels, one grid per level, half stencils
 //!    within a level, one-way search from small to large across levels);
 //!  - "bin": the standard link-cell method, one grid with cells sized by the largest particle
-//!    (the same code as "multi" with a single level);
+//!    and every particle of the half stencil's 14 cells a candidate (the same code as "multi"
+//!    with a single level, full-size cells and no pruning of stencil cells);
 //!  - "brute": every pair tested, O(N^2), device-parallel; the reference of the tests.
 //!
 //! A rebuild, as the run loop does it:

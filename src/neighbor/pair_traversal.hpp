@@ -3,9 +3,12 @@
 //! the list build (so both see exactly the same pairs).
 //!
 //! For the particle in slot k, at level S: for every level L >= S with particles, locate the
-//! particle in L's grid and walk L's stencil (half when L == S, full when L > S). A stencil cell
+//! particle in L's grid and walk L's stencil (half when L == S, full when L > S), or, where L's
+//! cross-level stencil is listed per cell (cross_level_lists.hpp), read its cell's list: one
+//! row, whose candidates are the listed coarse particles. A stencil cell
 //! is skipped when its box is farther from the particle than the level's reach r_i + R_L + skin
-//! (R_L: largest radius at L): no partner there can be within r_i + r_j + skin. Every
+//! (R_L: largest radius at L): no partner there can be within r_i + r_j + skin (with `prune`
+//! off, as for "bin", no cell is skipped: the textbook link-cell). Every
 //! particle j in the remaining cells is a candidate; it becomes a pair when
 //! |minimum_image(x_i − x_j)| < r_i + r_j + skin.
 //!
@@ -24,6 +27,7 @@
 //! and keeps only same-level partners that carry the pair and are owned.
 #include "core/box.hpp"
 #include "neighbor/cell_grid.hpp"
+#include "neighbor/cross_level_lists.hpp"
 #include "neighbor/stencil.hpp"
 
 namespace polydem::neighbor {
@@ -36,16 +40,21 @@ struct PairTraversal {
   Kokkos::View<long long*, MemSpace> slot_key;
   VectorView slot_position;
   ScalarView slot_radius;
+  Kokkos::Array<int, kMaxLevels> listed;  //!< CrossLevelLists::listed
+  Kokkos::View<int*, MemSpace> list_start, list_slot;
+  Kokkos::View<unsigned char*, MemSpace> list_image;
   PeriodicBox box;
   double skin = 0.0;
+  bool prune = true;  //!< LevelSpec::prune: false walks every stencil cell (textbook link-cell)
   int owned = 0;  //!< particles [0, owned) are owned, the rest ghosts
   IdView id;      //!< global id by particle index
 
-  PairTraversal(const LevelGrids& g, const StencilTable& s, const CellBins& b, const PeriodicBox& bx,
-                double sk, const Particles& particles)
+  PairTraversal(const LevelGrids& g, const StencilTable& s, const CellBins& b, const CrossLevelLists& lists,
+                const PeriodicBox& bx, double sk, const Particles& particles, bool prune_cells = true)
       : grids(g), stencils(s), bucket_start(b.bucket_start), slot_particle(b.slot_particle),
         slot_level(b.slot_level), bucket_radius(b.bucket_radius), slot_key(b.slot_key), slot_position(b.slot_position),
-        slot_radius(b.slot_radius), box(bx), skin(sk), owned(particles.size()), id(particles.id) {}
+        slot_radius(b.slot_radius), listed(lists.listed), list_start(lists.start), list_slot(lists.slot),
+        list_image(lists.image), box(bx), skin(sk), prune(prune_cells), owned(particles.size()), id(particles.id) {}
 
   //! What the candidate loop needs to know about the particle whose partners it looks for.
   struct Probe {
@@ -74,26 +83,27 @@ struct PairTraversal {
       const LevelStencil& st = stencils.level[L];
       const int sub = g.sub;
       int cell[3];
-      // gap2[d][o + sub]: squared distance from x to the cell at offset o along d (0 for o = 0;
-      // along a side of 2 cells the other cell is next to x on both sides, one of 1 cell has 0).
-      // Every gap is a lower bound of the distance to any point of the cell (minimum image).
-      double gap2[3][2 * kMaxSubdivision + 1];
-      p.few_cells = false;
-      for (int d = 0; d < 3; ++d) {
-        cell[d] = g.coordinate(p.x[d], d);
-        const double below = p.x[d] - (g.origin[d] + cell[d] * g.cell_length[d]);
-        const double above = g.cell_length[d] - below;
-        gap2[d][sub] = 0.0;
-        for (int o = 1; o <= sub; ++o) {
-          const double b = below + (o - 1) * g.cell_length[d], a = above + (o - 1) * g.cell_length[d];
-          const double both = b < a ? b : a;
-          gap2[d][sub - o] = st.full[d] ? b * b : 0.0;
-          gap2[d][sub + o] = st.full[d] ? a * a : (g.cells[d] == 2 ? both * both : 0.0);
+      for (int d = 0; d < 3; ++d) cell[d] = g.coordinate(p.x[d], d);
+      if (L != home && listed[L]) {
+        // The level's stencil listed per cell (cross_level_lists.hpp): one list, one row.
+        p.few_cells = !st.half;
+        visit.row();
+        visit.cells_within(1);
+        const long long bucket = g.bucket(g.key(cell[0], cell[1], cell[2]));
+        const int last = list_start(bucket + 1);
+        for (int e = list_start(bucket); e < last; ++e) {
+          const int code = list_image(e);
+          candidate(p, list_slot(e), Vec3{{image_shift(code, 0, box), image_shift(code, 1, box), image_shift(code, 2, box)}},
+                    visit);
         }
-        p.few_cells = p.few_cells || !st.full[d];
+        continue;
       }
+      double gap2[3][2 * kMaxSubdivision + 1];
+      p.few_cells = stencil_gaps(g, st, p.x, cell, gap2);
       const double reach = p.r + g.max_radius + skin;
-      const double reach2 = reach * reach;
+      // Without pruning no gap is beyond reach (1e300 exceeds every squared gap in a box that fits
+      // in a double): every plane, row and cell of the stencil is walked.
+      const double reach2 = prune ? reach * reach : 1.0e300;
       // Same level: the half stencil (forward cells; in the home cell, later slots only), or with
       // a deduplicated side the whole box with later slots only. Cross level: all.
       const bool half = L == home && st.half;
@@ -128,9 +138,11 @@ struct PairTraversal {
             // Drop end cells beyond their own reach r_i + (largest radius in the cell) + skin, or
             // empty (a cell between two kept ones is scanned anyway: its slots lie in the range).
             const double gyz2[2] = {gy2, gz2};
-            while (lo < hi && beyond(p, row, n, cell[0] + lo, gap2[0][lo + sub], gyz2)) ++lo;
-            while (hi > lo && beyond(p, row, n, cell[0] + hi, gap2[0][hi + sub], gyz2)) --hi;
-            if (lo == hi && !home_row && beyond(p, row, n, cell[0] + lo, gap2[0][lo + sub], gyz2)) continue;
+            if (prune) {
+              while (lo < hi && beyond(p, row, n, cell[0] + lo, gap2[0][lo + sub], gyz2)) ++lo;
+              while (hi > lo && beyond(p, row, n, cell[0] + hi, gap2[0][hi + sub], gyz2)) --hi;
+              if (lo == hi && !home_row && beyond(p, row, n, cell[0] + lo, gap2[0][lo + sub], gyz2)) continue;
+            }
             visit.cells_within(hi - lo + 1);
             const int c_lo = cell[0] + lo, c_hi = cell[0] + hi;
             // Wrapped part below x = 0 (image shifted by -L), the part inside, wrapped part above.
@@ -154,7 +166,7 @@ struct PairTraversal {
             const long long key = g.key(cx, cy, cz);
             const long long bucket = g.bucket(key);
             const double cell_reach = p.r + static_cast<double>(bucket_radius(bucket)) + skin;
-            if (!(cell_reach > 0.0 && (gap2[0][dx + sub] + gy2) + gz2 < cell_reach * cell_reach)) continue;
+            if (prune && !(cell_reach > 0.0 && (gap2[0][dx + sub] + gy2) + gz2 < cell_reach * cell_reach)) continue;
             visit.cells_within(1);
             int first = bucket_start(bucket);
             const int last = bucket_start(bucket + 1);
@@ -168,19 +180,9 @@ struct PairTraversal {
     }
   }
 
-  //! Cell coordinate c and periodic shift s (x_j + shift lies next to x) of the neighbour at
-  //! offset o along side d of a cell at coordinate home (no shift along a deduplicated side).
   KOKKOS_INLINE_FUNCTION void neighbour_cell(const GridGeometry& g, const LevelStencil& st, const int d,
                                              const int home, const int o, int& c, double& s) const {
-    c = home + o;
-    s = 0.0;
-    if (c < 0) {
-      c += g.cells[d];
-      s = -box.length[d];
-    } else if (c >= g.cells[d]) {
-      c -= g.cells[d];
-      if (st.full[d]) s = box.length[d];  // else the neighbour lies on both sides: no shift
-    }
+    stencil_neighbour(g, st, box, d, home, o, c, s);
   }
 
   //! Whether the cell at x coordinate c (periodic) of the dense row starting at bucket `row` is
@@ -210,22 +212,28 @@ struct PairTraversal {
                                    const bool dense, const Vec3& shift, Visitor& visit) const {
     for (int m = first; m < last; ++m) {
       if (!dense && slot_key(m) != key) continue;  // another cell hashed to this bucket
-      visit.candidate();
-      // x − (x_j + shift) is the minimum image for every pair within reach (cells no smaller
-      // than the reach, at least 3 per side), computed with the same operations as
-      // PeriodicBox::minimum_image, so both agree to the bit.
-      Vec3 dx;
-      for (int d = 0; d < 3; ++d) dx[d] = (p.x[d] - slot_position(m, d)) - shift[d];
-      if (p.few_cells) dx = box.minimum_image(dx);
-      const double cut = p.r + slot_radius(m) + skin;
-      if (norm2(dx) >= cut * cut) continue;
-      const int j = slot_particle(m);
-      if (p.ghost_row || j >= owned) {  // kept only where its carrier is owned
-        const int carrier = carries_pair(p.r, id(p.i), slot_radius(m), id(j)) ? p.i : j;
-        if (carrier >= owned) continue;
-      }
-      visit.pair(j);
+      candidate(p, m, shift, visit);
     }
+  }
+
+  //! The candidate in slot m, its periodic image shifted by `shift`.
+  template <class Visitor>
+  KOKKOS_INLINE_FUNCTION void candidate(const Probe& p, const int m, const Vec3& shift, Visitor& visit) const {
+    visit.candidate();
+    // x − (x_j + shift) is the minimum image for every pair within reach (cells no smaller
+    // than the reach, at least 3 per side), computed with the same operations as
+    // PeriodicBox::minimum_image, so both agree to the bit.
+    Vec3 dx;
+    for (int d = 0; d < 3; ++d) dx[d] = (p.x[d] - slot_position(m, d)) - shift[d];
+    if (p.few_cells) dx = box.minimum_image(dx);
+    const double cut = p.r + slot_radius(m) + skin;
+    if (norm2(dx) >= cut * cut) return;
+    const int j = slot_particle(m);
+    if (p.ghost_row || j >= owned) {  // kept only where its carrier is owned
+      const int carrier = carries_pair(p.r, id(p.i), slot_radius(m), id(j)) ? p.i : j;
+      if (carrier >= owned) return;
+    }
+    visit.pair(j);
   }
 };
 

@@ -33,13 +33,13 @@ SizeLevels levels_from_diameters(const std::vector<double>& upper_diameters, dou
 }
 
 void print_levels(std::ostream& out, const std::vector<LevelSummary>& levels) {
-  out << "level  upper s (m)   particles  cell (m)      cells (x y z)            storage         sub\n";
+  out << "level  upper s (m)   particles  cell (m)      cells (x y z)            storage         listed     sub\n";
   char line[256];
   for (std::size_t L = 0; L < levels.size(); ++L) {
     const LevelSummary& s = levels[L];
-    std::snprintf(line, sizeof line, "%5zu  %-12.5g  %9d  %-12.5g  %7lld %7lld %7lld  %-6s %-8lld %d\n", L,
+    std::snprintf(line, sizeof line, "%5zu  %-12.5g  %9d  %-12.5g  %7lld %7lld %7lld  %-6s %-8lld %-10lld %d\n", L,
                   s.upper_size, s.particles, s.cell_length[0], s.cells[0], s.cells[1], s.cells[2],
-                  s.dense ? "dense" : "hashed", s.buckets, s.subdivision);
+                  s.dense ? "dense" : "hashed", s.buckets, s.listed_entries, s.subdivision);
     out << line;
   }
 }

@@ -31,6 +31,14 @@ struct LevelSpec {
   //! per cell; 1 elsewhere); 1 = cells no smaller than the largest interaction size everywhere
   //! (the standard link-cell, used by "bin"); 2 = half-size cells wherever the grid allows.
   int subdivision = 0;
+  //! Prune stencil cells by geometry: skip planes, rows and end cells farther from the particle
+  //! than r_i + (the level's, or the cell's own, largest radius) + skin. false = the textbook
+  //! link-cell: every particle in every stencil cell is a candidate (used by "bin", the baseline
+  //! the hierarchical search is measured against; "multi" with count 1 is the pruned one grid).
+  bool prune = true;
+  //! List the cross-level stencils of the sparse coarse levels per cell (cross_level_lists.hpp)
+  //! instead of walking them from every finer particle. false: always walk (for comparisons).
+  bool cross_level_lists = true;
 };
 
 //! The boundaries in use, in interaction-size units (m).
@@ -55,6 +63,9 @@ struct LevelSummary {
   bool dense = true;           //!< dense cell array (true) or hashed occupied cells (false)
   int subdivision = 1;         //!< cells per interaction size (the stencil reaches this many cells)
   long long buckets = 0;       //!< entries of the cell (dense) or hash (hashed) table
+  //! Entries of the level's per-cell cross-level lists (cross_level_lists.hpp); 0: finer
+  //! particles walk its stencil.
+  long long listed_entries = 0;
 };
 
 //! A table of the levels: boundary, particle count, cell size, grid, storage kind.

@@ -44,4 +44,42 @@ struct StencilTable {
 //! Builds the stencils of every level of `grids`.
 void make_stencils(const LevelGrids& grids, StencilTable& table);
 
+//! Cell coordinate c and periodic shift s (x_j + s lies next to the home cell) of the neighbour at
+//! offset o along side d of a cell at coordinate home (no shift along a deduplicated side).
+KOKKOS_INLINE_FUNCTION void stencil_neighbour(const GridGeometry& g, const LevelStencil& st, const PeriodicBox& box,
+                                              const int d, const int home, const int o, int& c, double& s) {
+  c = home + o;
+  s = 0.0;
+  if (c < 0) {
+    c += g.cells[d];
+    s = -box.length[d];
+  } else if (c >= g.cells[d]) {
+    c -= g.cells[d];
+    if (st.full[d]) s = box.length[d];  // else the neighbour lies on both sides: no shift
+  }
+}
+
+//! Squared gaps gap2[d][o + sub] from x (in cell `cell` of g) to the cell at offset o along d: 0
+//! for o = 0; along a side of 2 cells the other cell is next to x on both sides, along one of 1
+//! cell it is x's own. Every gap is a lower bound of the distance (minimum image) to any point
+//! of that cell. Returns whether some side is deduplicated (the minimum image is then needed).
+KOKKOS_INLINE_FUNCTION bool stencil_gaps(const GridGeometry& g, const LevelStencil& st, const Vec3& x,
+                                         const int cell[3], double gap2[3][2 * kMaxSubdivision + 1]) {
+  const int sub = g.sub;
+  bool few_cells = false;
+  for (int d = 0; d < 3; ++d) {
+    const double below = x[d] - (g.origin[d] + cell[d] * g.cell_length[d]);
+    const double above = g.cell_length[d] - below;
+    gap2[d][sub] = 0.0;
+    for (int o = 1; o <= sub; ++o) {
+      const double b = below + (o - 1) * g.cell_length[d], a = above + (o - 1) * g.cell_length[d];
+      const double both = b < a ? b : a;
+      gap2[d][sub - o] = st.full[d] ? b * b : 0.0;
+      gap2[d][sub + o] = st.full[d] ? a * a : (g.cells[d] == 2 ? both * both : 0.0);
+    }
+    few_cells = few_cells || !st.full[d];
+  }
+  return few_cells;
+}
+
 }  // namespace polydem::neighbor
