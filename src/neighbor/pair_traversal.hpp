@@ -43,6 +43,7 @@ struct PairTraversal {
   Kokkos::Array<int, kMaxLevels> listed;  //!< CrossLevelLists::listed
   Kokkos::View<int*, MemSpace> list_start, list_slot;
   Kokkos::View<unsigned char*, MemSpace> list_image;
+  Kokkos::Array<double, 3 * 27> image_shifts;  //!< shift of image code c along d at 3 c + d
   PeriodicBox box;
   double skin = 0.0;
   bool prune = true;  //!< LevelSpec::prune: false walks every stencil cell (textbook link-cell)
@@ -54,7 +55,10 @@ struct PairTraversal {
       : grids(g), stencils(s), bucket_start(b.bucket_start), slot_particle(b.slot_particle),
         slot_level(b.slot_level), bucket_radius(b.bucket_radius), slot_key(b.slot_key), slot_position(b.slot_position),
         slot_radius(b.slot_radius), listed(lists.listed), list_start(lists.start), list_slot(lists.slot),
-        list_image(lists.image), box(bx), skin(sk), prune(prune_cells), owned(particles.size()), id(particles.id) {}
+        list_image(lists.image), box(bx), skin(sk), prune(prune_cells), owned(particles.size()), id(particles.id) {
+    for (int code = 0; code < 27; ++code)
+      for (int d = 0; d < 3; ++d) image_shifts[3 * code + d] = image_shift(code, d, box);
+  }
 
   //! What the candidate loop needs to know about the particle whose partners it looks for.
   struct Probe {
@@ -92,9 +96,8 @@ struct PairTraversal {
         const long long bucket = g.bucket(g.key(cell[0], cell[1], cell[2]));
         const int last = list_start(bucket + 1);
         for (int e = list_start(bucket); e < last; ++e) {
-          const int code = list_image(e);
-          candidate(p, list_slot(e), Vec3{{image_shift(code, 0, box), image_shift(code, 1, box), image_shift(code, 2, box)}},
-                    visit);
+          const int c = 3 * list_image(e);
+          candidate(p, list_slot(e), Vec3{{image_shifts[c], image_shifts[c + 1], image_shifts[c + 2]}}, visit);
         }
         continue;
       }
