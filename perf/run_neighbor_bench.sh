@@ -13,7 +13,8 @@
 # Output in OUT_DIR (default perf/out/neighbor): polydem.csv, lammps.csv, logs.
 # Env: OMP_NUM_THREADS (default 2), LMP_RANKS (default 2), LMP_STEPS (default 5), LMP_TIMEOUT seconds
 #      per run (default 600), LMP_VARIANTS (default "bin multi2 multi3"),
-#      SKIP_POLYDEM=1 to rerun only the LAMMPS part on the data files listed in OUT_DIR/polydem.txt.
+#      SKIP_POLYDEM=1 to rerun only the LAMMPS part on the data files listed in OUT_DIR/polydem.txt,
+#      NB_METHODS (comma-separated, neighbor_bench --methods) for other polydem methods.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../build}
@@ -32,7 +33,7 @@ command -v lmp >/dev/null || { echo "lmp not found: apt-get install lammps" >&2;
 if [[ ${SKIP_POLYDEM:-0} != 1 ]]; then
   echo "== polydem ($OMP_NUM_THREADS OpenMP threads)"
   "$build/perf/neighbor_bench" --n "$n" --ratios "$ratios" --psd "$psds" --csv "$out/polydem.csv" \
-    --write-data "$out/data" | tee "$out/polydem.txt"
+    ${NB_METHODS:+--methods "$NB_METHODS"} --write-data "$out/data" | tee "$out/polydem.txt"
 fi
 
 echo "== LAMMPS (lmp, $lmp_ranks MPI rank(s), $steps builds per run; version in the first line of each log)"
