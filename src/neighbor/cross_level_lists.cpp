@@ -1,7 +1,5 @@
 #include "neighbor/cross_level_lists.hpp"
 
-#include <stdexcept>
-
 namespace polydem::neighbor {
 
 namespace {
@@ -38,15 +36,10 @@ struct ListedCells {
           if (gap >= reach2) continue;
           int t[3], s[3];
           for (int d = 0; d < 3; ++d) {
-            if (st.full[d]) {
-              t[d] = cell[d] - o[d];
-              if (t[d] < 0) t[d] += g.cells[d];
-              if (t[d] >= g.cells[d]) t[d] -= g.cells[d];
-            } else {
-              // Deduplicated side: offsets 0 .. cells-1 reach every cell once from any cell.
-              t[d] = cell[d] - o[d];
-              if (t[d] < 0) t[d] += g.cells[d];
-            }
+            // Periodic; along a deduplicated side the offsets 0 .. cells - 1 reach every cell once.
+            t[d] = cell[d] - o[d];
+            if (t[d] < 0) t[d] += g.cells[d];
+            if (t[d] >= g.cells[d]) t[d] -= g.cells[d];
             int c;
             double shift;
             stencil_neighbour(g, st, box, d, t[d], o[d], c, shift);
