@@ -183,12 +183,7 @@ void bin_particles(const Particles& particles, const PeriodicBox& box, double sk
   Kokkos::parallel_for(
       "neighbor::bucket_count", Kokkos::RangePolicy<ExecSpace>(0, n),
       KOKKOS_LAMBDA(const int i) { Kokkos::atomic_fetch_add(&start(particle_bucket(i)), 1); });
-  Kokkos::parallel_scan(
-      "neighbor::bucket_scan", Kokkos::RangePolicy<ExecSpace>(0, static_cast<int>(buckets) + 1),
-      KOKKOS_LAMBDA(const int bucket, int& running, const bool final) {
-        running += start(bucket);
-        if (final) start(bucket) = running;
-      });
+  inclusive_scan_in_place(start);
   const auto slot_particle = bins.slot_particle;
   // Filled from the bucket ends downwards in descending particle order, so that a thread's run
   // of particles lands in ascending order and the insertion sort below has little to move
@@ -238,6 +233,15 @@ void bin_particles(const Particles& particles, const PeriodicBox& box, double sk
         slot_level(k) = level(i);
         slot_radius(k) = radius(i);
         store3(slot_position, k, b.wrap(load3(x, i)));
+      });
+}
+
+void inclusive_scan_in_place(const Kokkos::View<int*, MemSpace>& counts) {
+  Kokkos::parallel_scan(
+      "neighbor::inclusive_scan", Kokkos::RangePolicy<ExecSpace>(0, static_cast<int>(counts.extent(0))),
+      KOKKOS_LAMBDA(const int b, int& running, const bool final) {
+        running += counts(b);
+        if (final) counts(b) = running;
       });
 }
 

@@ -100,6 +100,9 @@ struct CellBins {
 void bin_particles(const Particles& particles, const PeriodicBox& box, double skin,
                    const SizeLevels& levels, int subdivision, LevelGrids& grids, CellBins& bins);
 
+//! counts(b) becomes counts(0) + ... + counts(b) (bucket ends of a counting sort).
+void inclusive_scan_in_place(const Kokkos::View<int*, MemSpace>& counts);
+
 //! One row per level for reports.
 std::vector<LevelSummary> summarize(const SizeLevels& levels, const LevelGrids& grids);
 

@@ -101,15 +101,12 @@ void build_cross_level_lists(const LevelGrids& grids, const StencilTable& stenci
         cells.for_each(load3(slot_position, m), slot_radius(m), L,
                        [&](const long long bucket, int) { Kokkos::atomic_fetch_add(&start(bucket), 1); });
       });
-  Kokkos::parallel_scan(
-      "neighbor::list_scan", Kokkos::RangePolicy<ExecSpace>(0, static_cast<int>(buckets) + 1),
-      KOKKOS_LAMBDA(const int bucket, int& running, const bool final) {
-        running += start(bucket);
-        if (final) start(bucket) = running;
-      });
+  inclusive_scan_in_place(start);
   // Entries before each level's first bucket (the scan holds bucket ends), and in all.
   const int levels = grids.count;
-  Kokkos::View<int*, MemSpace> before("neighbor::list_level_ends", levels + 1);
+  if (lists.level_ends.extent(0) != static_cast<std::size_t>(levels) + 1)
+    lists.level_ends = Kokkos::View<int*, MemSpace>("neighbor::list_level_ends", levels + 1);
+  const auto before = lists.level_ends;
   const LevelGrids g = grids;
   Kokkos::parallel_for(
       "neighbor::list_level_ends", Kokkos::RangePolicy<ExecSpace>(0, levels + 1), KOKKOS_LAMBDA(const int L) {

@@ -37,6 +37,7 @@ struct CrossLevelLists {
   Kokkos::View<int*, MemSpace> start;           //!< total_buckets + 1: entries of bucket b
   Kokkos::View<int*, MemSpace> slot;            //!< per entry: the coarse particle's slot
   Kokkos::View<unsigned char*, MemSpace> image; //!< per entry: periodic image (image_code)
+  Kokkos::View<int*, MemSpace> level_ends;     //!< scratch: entries before each level's buckets
   long long entries = 0;
   long long level_entries[kMaxLevels] = {};  //!< entries per level (host)
 
