@@ -15,11 +15,6 @@ void ensure_extent(View& view, std::size_t n, const char* label) {
   if (view.extent(0) != n) view = View(Kokkos::ViewAllocateWithoutInitializing(label), n);
 }
 
-template <class View>
-std::size_t bytes_of(const View& view) {
-  return view.span() * sizeof(typename View::value_type);
-}
-
 //! Per-level particle count and largest radius, in one pass that also stores each level.
 struct LevelTally {
   int count[kMaxLevels];

@@ -100,6 +100,12 @@ struct CellBins {
 void bin_particles(const Particles& particles, const PeriodicBox& box, double skin,
                    const SizeLevels& levels, int subdivision, LevelGrids& grids, CellBins& bins);
 
+//! Bytes a View holds (its span), for the memory reports.
+template <class View>
+std::size_t bytes_of(const View& view) {
+  return view.span() * sizeof(typename View::value_type);
+}
+
 //! counts(b) becomes counts(0) + ... + counts(b) (bucket ends of a counting sort).
 void inclusive_scan_in_place(const Kokkos::View<int*, MemSpace>& counts);
 

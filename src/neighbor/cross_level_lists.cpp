@@ -50,11 +50,6 @@ struct ListedCells {
   }
 };
 
-template <class View>
-std::size_t bytes_of(const View& view) {
-  return view.span() * sizeof(typename View::value_type);
-}
-
 }  // namespace
 
 std::size_t CrossLevelLists::memory_bytes() const { return bytes_of(start) + bytes_of(slot) + bytes_of(image); }
@@ -79,7 +74,6 @@ void build_cross_level_lists(const LevelGrids& grids, const StencilTable& stenci
     finer_particles += g.particles;
     if (g.particles > 0) finer_radius = math::fmax(finer_radius, g.max_radius);
   }
-  lists.entries = 0;
   if (!any) return;
 
   const std::size_t buckets = static_cast<std::size_t>(grids.total_buckets);
@@ -104,8 +98,10 @@ void build_cross_level_lists(const LevelGrids& grids, const StencilTable& stenci
   inclusive_scan_in_place(start);
   // Entries before each level's first bucket (the scan holds bucket ends), and in all.
   const int levels = grids.count;
-  if (lists.level_ends.extent(0) != static_cast<std::size_t>(levels) + 1)
+  if (lists.level_ends.extent(0) != static_cast<std::size_t>(levels) + 1) {
     lists.level_ends = Kokkos::View<int*, MemSpace>("neighbor::list_level_ends", levels + 1);
+    lists.level_ends_host = Kokkos::create_mirror_view(lists.level_ends);
+  }
   const auto before = lists.level_ends;
   const LevelGrids g = grids;
   Kokkos::parallel_for(
@@ -113,10 +109,10 @@ void build_cross_level_lists(const LevelGrids& grids, const StencilTable& stenci
         const long long first = L < levels ? g.level[L].bucket_offset : static_cast<long long>(buckets);
         before(L) = first == 0 ? 0 : start(first - 1);
       });
-  const auto before_host = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), before);
+  const auto before_host = lists.level_ends_host;
+  Kokkos::deep_copy(before_host, before);
   for (int L = 0; L < levels; ++L) lists.level_entries[L] = before_host(L + 1) - before_host(L);
   const int total = before_host(levels);
-  lists.entries = total;
   if (lists.slot.extent(0) < static_cast<std::size_t>(total)) {
     lists.slot = Kokkos::View<int*, MemSpace>(Kokkos::ViewAllocateWithoutInitializing("neighbor::list_slot"), total);
     lists.image =

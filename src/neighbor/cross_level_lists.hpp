@@ -17,8 +17,9 @@
 //!
 //! Listing pays where the coarse level is small against the finer ones: a level is listed when
 //! its particles times its stencil's cells are at most kListedCellsPerFinerParticle per particle
-//! below it (memory O(N)), its grid is dense, and some finer level has particles. Entries are sorted by slot within a cell,
-//! so the lists, like the bins, do not depend on the order of the atomic fill.
+//! below it (memory O(N)), its grid is dense, and some finer level has particles. Entries are
+//! sorted by slot within a cell, so the lists, like the bins, do not depend on the order of the
+//! atomic fill.
 #include <cstddef>
 
 #include "core/box.hpp"
@@ -38,7 +39,7 @@ struct CrossLevelLists {
   Kokkos::View<int*, MemSpace> slot;            //!< per entry: the coarse particle's slot
   Kokkos::View<unsigned char*, MemSpace> image; //!< per entry: periodic image (image_code)
   Kokkos::View<int*, MemSpace> level_ends;     //!< scratch: entries before each level's buckets
-  long long entries = 0;
+  Kokkos::View<int*, MemSpace>::HostMirror level_ends_host;
   long long level_entries[kMaxLevels] = {};  //!< entries per level (host)
 
   std::size_t memory_bytes() const;

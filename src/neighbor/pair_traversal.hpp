@@ -116,7 +116,7 @@ struct PairTraversal {
         if (gz2 >= reach2) continue;  // the whole plane is beyond reach
         int cz;
         double sz;
-        neighbour_cell(g, st, 2, cell[2], dz, cz, sz);
+        stencil_neighbour(g, st, box, 2, cell[2], dz, cz, sz);
         for (int dy = (half && dz == 0) ? 0 : st.lo[1]; dy <= st.hi[1]; ++dy) {
           const double gy2 = gap2[1][dy + sub];
           // The whole row is beyond reach (rounding cannot make a cell of it nearer: sums of
@@ -124,7 +124,7 @@ struct PairTraversal {
           if (gy2 + gz2 >= reach2) continue;
           int cy;
           double sy;
-          neighbour_cell(g, st, 1, cell[1], dy, cy, sy);
+          stencil_neighbour(g, st, box, 1, cell[1], dy, cy, sy);
           visit.row();
           const bool home_row = half && dz == 0 && dy == 0;
           if (g.dense && st.full[0]) {
@@ -165,7 +165,7 @@ struct PairTraversal {
             if ((gap2[0][dx + sub] + gy2) + gz2 >= reach2) continue;
             int cx;
             double sx;
-            neighbour_cell(g, st, 0, cell[0], dx, cx, sx);
+            stencil_neighbour(g, st, box, 0, cell[0], dx, cx, sx);
             const long long key = g.key(cx, cy, cz);
             const long long bucket = g.bucket(key);
             const double cell_reach = p.r + static_cast<double>(bucket_radius(bucket)) + skin;
@@ -181,11 +181,6 @@ struct PairTraversal {
         }
       }
     }
-  }
-
-  KOKKOS_INLINE_FUNCTION void neighbour_cell(const GridGeometry& g, const LevelStencil& st, const int d,
-                                             const int home, const int o, int& c, double& s) const {
-    stencil_neighbour(g, st, box, d, home, o, c, s);
   }
 
   //! Whether the cell at x coordinate c (periodic) of the dense row starting at bucket `row` is
