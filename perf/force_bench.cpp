@@ -3,7 +3,12 @@
 // memory-bound estimate from the bytes each slot moves and the machine's measured bandwidth.
 //
 //   build/perf/force_bench [--n 100000,1000000] [--ratios 1,10] [--reps 20] [--phi 0.5]
+//                          [--updates time_consistent,lammps2021]
 //   build/perf/force_bench --dump FILE [--n 20000] [--ratios 10] [--phi 0.5] [--config DUMP]
+//
+// --updates: the tangential updates to time (physics/hertz_mindlin.hpp), one row each; with more
+// than one, their passes alternate rep by rep on the same packing and list, so that the ratio
+// is measured side by side under the same machine load.
 //
 // The packing is a random non-touching cloud compressed affinely to --phi (overlaps are not
 // physical, but the pair set and the kernel's memory traffic are those of a dense packing).
@@ -84,8 +89,9 @@ neighbor::NeighborList sorted_list(Particles& particles, const PeriodicBox& box,
 const physics::ElasticMaterial bench_material{29e9, 0.2};  //!< the paper's glass beads
 
 //! Hertz–Mindlin forces of the paper's material (e 0.5, μ 0.3, no tangential damping) over `list`.
-physics::ContactForces bench_forces(const neighbor::NeighborList& list) {
-  physics::ContactForces forces(physics::make_hertz_mindlin_params(bench_material, 0.5, 0.0, 0.3));
+physics::ContactForces bench_forces(const neighbor::NeighborList& list,
+                                    physics::TangentialUpdate update = physics::TangentialUpdate::time_consistent) {
+  physics::ContactForces forces(physics::make_hertz_mindlin_params(bench_material, 0.5, 0.0, 0.3, update));
   forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
   return forces;
 }
@@ -254,6 +260,7 @@ int main(int argc, char** argv) {
     int reps = 20;
     double phi = 0.5;
     std::string dump, config;
+    std::vector<std::string> update_names{"time_consistent"};
     bool sizes_given = false, ratios_given = false;
     for (int a = 1; a + 1 < argc; a += 2) {
       const std::string key = argv[a], value = argv[a + 1];
@@ -263,6 +270,20 @@ int main(int argc, char** argv) {
       else if (key == "--phi") phi = std::stod(value);
       else if (key == "--dump") dump = value;
       else if (key == "--config") config = value;
+      else if (key == "--updates") {
+        update_names.clear();
+        std::stringstream list(value);
+        for (std::string name; std::getline(list, name, ',');) update_names.push_back(name);
+      }
+    }
+    std::vector<physics::TangentialUpdate> updates;
+    for (const auto& name : update_names) {
+      if (name != "time_consistent" && name != "lammps2021") {
+        std::fprintf(stderr, "force_bench: --updates: '%s' is not time_consistent or lammps2021\n", name.c_str());
+        return 2;
+      }
+      updates.push_back(name == "lammps2021" ? physics::TangentialUpdate::lammps2021
+                                             : physics::TangentialUpdate::time_consistent);
     }
     if (!dump.empty()) {
       int status = 1;
@@ -278,7 +299,7 @@ int main(int argc, char** argv) {
     const double bandwidth = triad_bandwidth(20'000'000);
     std::printf("# force_bench: %s, %d threads; STREAM-triad bandwidth %.2f GB/s\n", ExecSpace::name(),
                 ExecSpace::concurrency(), bandwidth * 1e-9);
-    std::printf("%9s %6s %9s %10s %12s %14s %14s %10s %14s\n", "n", "ratio", "pairs/p", "contacts/p",
+    std::printf("%9s %6s %16s %9s %10s %12s %14s %14s %10s %14s\n", "n", "ratio", "update", "pairs/p", "contacts/p",
                 "seconds/step", "particle-st/s", "bound p-st/s", "fraction", "cpu-s/step");
     for (double n : sizes)
       for (double ratio : ratios) {
@@ -288,37 +309,46 @@ int main(int argc, char** argv) {
         particles.copy_from_host(g.particles);
         const double skin = 0.1e-3 / ratio;
         const neighbor::NeighborList list = sorted_list(particles, g.box, skin);
-        physics::ContactForces forces = bench_forces(list);
-        const physics::ContactCheck check = forces.check(particles, g.box);
+        std::vector<physics::ContactForces> forces;
+        for (const auto update : updates) forces.push_back(bench_forces(list, update));
+        const physics::ContactCheck check = forces.front().check(particles, g.box);
 
-        std::vector<double> times, cpu_times;
-        for (int rep = 0; rep < reps + 2; ++rep) {
-          particles.zero_forces();
-          Kokkos::fence();
-          const auto t0 = std::chrono::steady_clock::now();
-          const double c0 = process_cpu_seconds();
-          forces.compute(particles, g.box, 1e-9, true);
-          Kokkos::fence();
-          if (rep >= 2) {  // two warm-up passes
-            times.push_back(seconds_since(t0));
-            cpu_times.push_back(process_cpu_seconds() - c0);
+        const std::size_t k = forces.size();
+        std::vector<std::vector<double>> times(k), cpu_times(k);
+        for (int rep = 0; rep < reps + 2; ++rep)
+          for (std::size_t u = 0; u < k; ++u) {  // alternated: the same load for every update
+            particles.zero_forces();
+            Kokkos::fence();
+            const auto t0 = std::chrono::steady_clock::now();
+            const double c0 = process_cpu_seconds();
+            forces[u].compute(particles, g.box, 1e-9, true);
+            Kokkos::fence();
+            if (rep >= 2) {  // two warm-up passes
+              times[u].push_back(seconds_since(t0));
+              cpu_times[u].push_back(process_cpu_seconds() - c0);
+            }
           }
+        for (std::size_t u = 0; u < k; ++u) {
+          std::sort(times[u].begin(), times[u].end());
+          std::sort(cpu_times[u].begin(), cpu_times[u].end());
+          const double t = times[u][times[u].size() / 2];
+          const double cpu = cpu_times[u][cpu_times[u].size() / 2];
+          // Bytes per slot moved by the two kernels: neighbor index 4, partner's position, velocity,
+          // angular velocity 72, radius and mass 16, history read + write 48, slot force and partner
+          // torque written 48, then in the gather the reverse index 4 and the two slot vectors 48.
+          // Per particle: its own state 104 read, force and torque read-modified-written twice 96,
+          // offsets 8. Partner data is counted as if it always came from memory: an upper bound on
+          // the traffic, so the bound below is optimistic for a well-sorted list.
+          const double pairs = list.pairs();
+          const double bytes = pairs * (4 + 72 + 16 + 48 + 48 + 4 + 48) + n * (104 + 96 + 8);
+          const double bound = n / (bytes / bandwidth);
+          std::printf("%9.0f %6.1f %16s %9.2f %10.2f %12.4e %14.4e %14.4e %10.2f %14.4e\n", n, ratio,
+                      update_names[u].c_str(), pairs / n, 2.0 * check.contacts / n, t, n / t, bound,
+                      (n / t) / bound, cpu);
         }
-        std::sort(times.begin(), times.end());
-        std::sort(cpu_times.begin(), cpu_times.end());
-        const double t = times[times.size() / 2];
-        const double cpu = cpu_times[cpu_times.size() / 2];
-        // Bytes per slot moved by the two kernels: neighbor index 4, partner's position, velocity,
-        // angular velocity 72, radius and mass 16, history read + write 48, slot force and partner
-        // torque written 48, then in the gather the reverse index 4 and the two slot vectors 48.
-        // Per particle: its own state 104 read, force and torque read-modified-written twice 96,
-        // offsets 8. Partner data is counted as if it always came from memory: an upper bound on
-        // the traffic, so the bound below is optimistic for a well-sorted list.
-        const double pairs = list.pairs();
-        const double bytes = pairs * (4 + 72 + 16 + 48 + 48 + 4 + 48) + n * (104 + 96 + 8);
-        const double bound = n / (bytes / bandwidth);
-        std::printf("%9.0f %6.1f %9.2f %10.2f %12.4e %14.4e %14.4e %10.2f %14.4e\n", n, ratio, pairs / n,
-                    2.0 * check.contacts / n, t, n / t, bound, (n / t) / bound, cpu);
+        for (std::size_t u = 1; u < k; ++u)  // medians of the alternated passes
+          std::printf("# n %.0f ratio %.1f: %s / %s seconds per pass = %.3f\n", n, ratio, update_names[u].c_str(),
+                      update_names[0].c_str(), times[u][times[u].size() / 2] / times[0][times[0].size() / 2]);
       }
   }
   Kokkos::finalize();

@@ -357,7 +357,9 @@ TEST(LammpsPeer, PolydisperseDensePackingForcesAndTrajectoryMatchLammps) {
   state.timestep = dt;
   state.particles.copy_from_host(data.particles);
   Simulation sim(std::move(state), IntegratorSettings{});
-  const auto params = physics::make_hertz_mindlin_params(material, restitution, tangential_damping, friction);
+  // LAMMPS 2021's tangential update, so that the whole law is compared bit for bit.
+  const auto params = physics::make_hertz_mindlin_params(material, restitution, tangential_damping, friction,
+                                                         physics::TangentialUpdate::lammps2021);
   const std::set<std::pair<int, int>> listed(candidates.begin(), candidates.end());
   auto contacts = std::make_shared<FixedListContacts>(params, fixed_list(n, candidates));
   auto census = std::make_shared<ContactCensus>(*contacts);

@@ -18,6 +18,7 @@ void read_material(TableReader t, MaterialConfig& m) {
   m.friction = t.real("friction", RealRange::closed(0.0, 10.0), m.friction);
   m.restitution = t.real("restitution", RealRange{0.0, 1.0, false, true}, m.restitution);
   m.tangential_damping = t.real("tangential_damping", RealRange::closed(0.0, 100.0), m.tangential_damping);
+  m.tangential_update = t.choice("tangential_update", {"time_consistent", "lammps2021"}, m.tangential_update);
   t.finish();
 }
 

@@ -18,6 +18,8 @@ struct MaterialConfig {
   double friction = 0.3;        //!< Coulomb μ (stages may override)
   double restitution = 0.5;     //!< normal coefficient of restitution e
   double tangential_damping = 0.0;  //!< x_γt: η_t = x_γt η_n (LAMMPS mindlin's x_gamma_t)
+  //! time_consistent | lammps2021 (physics/hertz_mindlin.hpp, TangentialUpdate)
+  std::string tangential_update = "time_consistent";
 };
 
 struct SampleConfig {

@@ -72,6 +72,12 @@ physics::ContactSums ContactModule::contact_sums(const SimulationState& state) c
   return sums;
 }
 
+void ContactModule::refresh_ghosts(const SimulationState& state) const {
+  if (!exchange_) return;
+  Particles particles = state.particles;  // shares the views: only the ghost entries change
+  exchange_->forward(particles);
+}
+
 Kokkos::View<int*, MemSpace> ContactModule::contact_counts(const SimulationState& state) const {
   Kokkos::View<int*, MemSpace> counts = forces_.contact_counts(state.particles, state.box);
   if (exchange_) exchange_->reverse_sum(counts);

@@ -58,6 +58,11 @@ class ContactModule : public StepModule {
   Kokkos::View<int*, MemSpace> contact_counts(const SimulationState& state) const;
   //! Contacts, the largest overlap ratio and finiteness over every rank.
   physics::ContactCheck global_check(const SimulationState& state) const;
+  //! Before anything that evaluates the contact law at the end of a step (contact records for
+  //! distributions and snapshots): the ghosts get their owners' velocities after the final kick.
+  //! Between steps they hold the half-step ones of the last exchange, so that a pair with a ghost
+  //! would see another damping than the same pair held on one rank. Collective over the ranks.
+  void refresh_ghosts(const SimulationState& state) const;
 
   void set_friction(double friction) { forces_.set_friction(friction); }
   physics::ContactForces& forces() { return forces_; }

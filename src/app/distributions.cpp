@@ -111,6 +111,7 @@ void DistributionOutput::check(const SimulationState& state) {
 }
 
 void DistributionOutput::write(const SimulationState& state, double strain) {
+  contacts_->refresh_ghosts(state);
   const physics::ContactRecords records = contacts_->forces().contact_records(state.particles, state.box);
   const ForceHistogram forces =
       normal_force_histogram(to_vector(physics::normal_force_magnitudes(records)), bin_width_, state.comm);

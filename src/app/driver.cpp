@@ -194,7 +194,10 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   const physics::ElasticMaterial material{config.material.shear_modulus, config.material.poisson_ratio};
   auto contacts = std::make_shared<ContactModule>(
       contact, physics::make_hertz_mindlin_params(material, config.material.restitution,
-                                                  config.material.tangential_damping, config.material.friction));
+                                                  config.material.tangential_damping, config.material.friction,
+                                                  config.material.tangential_update == "lammps2021"
+                                                      ? physics::TangentialUpdate::lammps2021
+                                                      : physics::TangentialUpdate::time_consistent));
   // One rank or many, the same path: with one rank the exchange sends nothing.
   contacts->set_exchange(std::make_shared<comm::GhostExchange>(decomposition, config.domain.gpu_aware));
   if (checkpoint) restore_contacts(*checkpoint, *contacts);

@@ -224,7 +224,9 @@ bool SnapshotOutput::strain_due(const SimulationState& state) {
 }
 
 void SnapshotOutput::write_once(const SimulationState& state) {
-  if (writer_->last_written_step() != state.step) writer_->write(state, contacts_->forces(), contacts_->contact_counts(state));
+  if (writer_->last_written_step() == state.step) return;
+  contacts_->refresh_ghosts(state);
+  writer_->write(state, contacts_->forces(), contacts_->contact_counts(state));
 }
 
 void SnapshotOutput::setup(SimulationState& state) {

@@ -231,7 +231,7 @@ struct LaneViews {
 //! those outputs, +0 for the slots out of contact (the spring released), as the device pass writes.
 //! Returns the number of contacts; lane output t is that of slot first + l.contact_slot[t].
 //! Without `keep_slot_forces` the slot forces are not stored (the caller sums the lane outputs).
-template <bool advance_history, bool keep_slot_forces>
+template <TangentialUpdate update, bool advance_history, bool keep_slot_forces>
 int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box,
                          const MinimumImage& image, double dt, int first, int count, ContactLanes& l) {
   const auto position = v.position, velocity = v.velocity, spin = v.spin;
@@ -273,7 +273,7 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
     c.angular_velocity_i = load3(spin, i);
     c.angular_velocity_j = load3(spin, j);
     Vec3 displacement = load3(history, s);
-    const ContactResult r = hertz_mindlin(params, c, displacement, dt, advance_history);
+    const ContactResult r = hertz_mindlin_with<update>(params, c, displacement, dt, advance_history);
     if (advance_history) {
       l.history[0][t] = displacement[0];
       l.history[1][t] = displacement[1];
@@ -299,6 +299,15 @@ int contact_law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, c
     }
   }
   return contacts;
+}
+
+//! contact_law_on_lanes with its compile-time switches picked once per chunk.
+template <TangentialUpdate update>
+int law_on_lanes(const HertzMindlinParams& params, const LaneViews& v, const PeriodicBox& box, const MinimumImage& image,
+                 double dt, bool advance_history, bool keep_slot_forces, int first, int count, ContactLanes& l) {
+  if (!advance_history) return contact_law_on_lanes<update, false, true>(params, v, box, image, dt, first, count, l);
+  return keep_slot_forces ? contact_law_on_lanes<update, true, true>(params, v, box, image, dt, first, count, l)
+                          : contact_law_on_lanes<update, true, false>(params, v, box, image, dt, first, count, l);
 }
 
 //! What the host lane pass does with the partner's share of a contact (slot s, partner j, lane
@@ -379,11 +388,11 @@ void lane_pass(const HertzMindlinParams& params, const LaneViews& v, const Perio
   const int slot_end = offsets(row_end);
   for (int first = offsets(row_begin); first < slot_end; first += ContactLanes::kSlots) {
     const int count = slot_end - first < ContactLanes::kSlots ? slot_end - first : ContactLanes::kSlots;
-    const int contacts =
-        advance_history
-            ? (keep_slot_forces ? contact_law_on_lanes<true, true>(params, v, box, image, dt, first, count, l)
-                                : contact_law_on_lanes<true, false>(params, v, box, image, dt, first, count, l))
-            : contact_law_on_lanes<false, true>(params, v, box, image, dt, first, count, l);
+    const int contacts = params.tangential_update == TangentialUpdate::lammps2021
+                             ? law_on_lanes<TangentialUpdate::lammps2021>(params, v, box, image, dt, advance_history,
+                                                                          keep_slot_forces, first, count, l)
+                             : law_on_lanes<TangentialUpdate::time_consistent>(
+                                   params, v, box, image, dt, advance_history, keep_slot_forces, first, count, l);
     partner.release(first, count);
     for (int t = 0; t < contacts; ++t) {
       const int m = l.contact_slot[t], s = first + m;
