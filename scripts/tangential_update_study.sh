@@ -4,21 +4,23 @@
 #
 # Usage: scripts/tangential_update_study.sh OUTROOT [JOBS]
 #
-# For each sample (A5, A10 of inputs/paper/, scaled down to N particles): one run prepares it
+# For each sample (A5 and A10 of inputs/paper/, scaled down: SAMPLES="A5:1000 A10:2000", the
+# particle counts; A10 needs 2000 for its box to stay above two cut-offs of its largest sphere
+# while it is compressed): one run prepares it
 # (stages 1-2, with the default time-consistent update) and shears it at I_dmax = 1e-3; every
 # other shear restarts from its end-of-stage-2 checkpoint, so that all shears of a sample start
 # from the same state: I_dmax = 1e-3 and 1e-4 with `time_consistent` and `lammps2021`. The shears
 # run JOBS at a time (default 2), longest first. Outputs (not committed): OUTROOT/SAMPLE/UPDATE/I_<I>/
 # (thermo.csv, run.log), OUTROOT/walltimes.csv (sample,update,I,steps,wall_s,exit_status).
-# Environment: POLYDEM (default build/polydem), N (default 1000), STRAIN_A5, STRAIN_A10 (axial
-# strain of the shears, default 0.01 and, at I = 1e-4, 0.005 for A10).
+# Environment: POLYDEM (default build/polydem), SAMPLES, STRAIN_A5, STRAIN_A10, STRAIN_A10_LOW
+# (axial strain of the shears: A5 0.01; A10 0.01 at I = 1e-3 and 0.002 at 1e-4).
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 POLYDEM=${POLYDEM:-$here/build/polydem}
 [ $# -ge 1 ] || { sed -n '2,16p' "$0"; exit 2; }
 root=$1
 jobs=${2:-2}
-N=${N:-1000}
+SAMPLES=${SAMPLES:-"A5:1000 A10:2000"}
 mkdir -p "$root"
 root=$(cd "$root" && pwd)
 wall=$root/walltimes.csv
@@ -46,7 +48,7 @@ EOF
 
 strain_for() {  # SAMPLE I
   case "$1:$2" in
-    A10:1e-4) echo "${STRAIN_A10_LOW:-0.005}" ;;
+    A10:1e-4) echo "${STRAIN_A10_LOW:-0.002}" ;;
     A10:*) echo "${STRAIN_A10:-0.01}" ;;
     *) echo "${STRAIN_A5:-0.01}" ;;
   esac
@@ -55,12 +57,13 @@ strain_for() {  # SAMPLE I
 # One run: SAMPLE UPDATE I [polydem options]; its terminal output to DIR/run.log.
 run_one() {
   local sample=$1 update=$2 I=$3; shift 3
-  local dir=$root/$sample/$update/I_$I
+  local dir=$root/$sample/$update/I_$I n
+  n=$(cat "$root/$sample/particles")
   mkdir -p "$dir"
   local t0 t1 status steps
   t0=$(date +%s.%N)
   set +e
-  "$POLYDEM" "$root/$sample/deck.toml" "$@" --threads 1 --set sample.particles="$N" \
+  "$POLYDEM" "$root/$sample/deck.toml" "$@" --threads 1 --set sample.particles="$n" \
     --set stage.1.max_inertial_number=0.1 --set stage.1.settle_inertial_number=2e-3 \
     --set material.tangential_update="\"$update\"" --set stage.3.inertial_number="$I" \
     --set stage.3.axial_strain="$(strain_for "$sample" "$I")" \
@@ -74,15 +77,19 @@ run_one() {
   return 0
 }
 export -f run_one strain_for
-export root POLYDEM N wall
+export root POLYDEM wall
 
 # Preparation (and the first shear), the samples side by side.
-for sample in A10 A5; do
+names=()
+for entry in $SAMPLES; do
+  sample=${entry%%:*}
+  names+=("$sample")
   deck_for "$sample" > /dev/null
+  echo "${entry##*:}" > "$root/$sample/particles"
   run_one "$sample" time_consistent 1e-3 &
 done
 wait
-for sample in A10 A5; do
+for sample in "${names[@]}"; do
   ckpt=$(sed -n 's/.*end of stage 2: checkpoint \([^ ]*\).*/\1/p' "$root/$sample/time_consistent/I_1e-3/run.log" | tail -n 1)
   [ -n "$ckpt" ] && [ -e "$ckpt" ] || { echo "no end-of-stage-2 checkpoint for $sample" >&2; exit 1; }
   echo "$ckpt" > "$root/$sample/prepared_checkpoint"

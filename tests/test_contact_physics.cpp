@@ -6,6 +6,7 @@
 #include <tuple>
 
 #include "contact_test_rig.hpp"
+#include "physics/material.hpp"
 
 using namespace polydem;
 using namespace polydem::app;
@@ -33,7 +34,7 @@ struct Collision {
 //! Two spheres approaching along x (plus an optional tangential velocity of sphere 1 along y),
 //! integrated through the contact until they separate.
 Collision collide(double r1, double r2, double speed, const physics::HertzMindlinParams& params,
-                  double tangential_speed = 0.0) {
+                  double tangential_speed = 0.0, double dt_given = 0.0) {
   HostParticles h;
   const double gap = 1e-3 * std::min(r1, r2);
   h.add_sphere(1, Vec3{{-r1 - 0.5 * gap, 0.0, 0.0}}, r1, density);
@@ -43,7 +44,7 @@ Collision collide(double r1, double r2, double speed, const physics::HertzMindli
   h.velocity[0] = Vec3{{speed * m2 / (m1 + m2), tangential_speed * m2 / (m1 + m2), 0.0}};
   h.velocity[1] = Vec3{{-speed * m1 / (m1 + m2), -tangential_speed * m1 / (m1 + m2), 0.0}};
   const double t_c = hertz_collision_time(r1, r2, speed);
-  const double dt = t_c / 400.0;
+  const double dt = dt_given > 0.0 ? dt_given : t_c / 400.0;
   SimulationState state = open_box_state(h, dt);
   state.box.lo = Vec3{{-4.0 * (r1 + r2), -4.0 * (r1 + r2), -4.0 * (r1 + r2)}};
   state.box.length = Vec3{{8.0 * (r1 + r2), 8.0 * (r1 + r2), 8.0 * (r1 + r2)}};
@@ -320,4 +321,21 @@ TEST(HertzMindlin, SmallSphereStaysStuckOnLargeFrozenSphereBelowFrictionAngle) {
     EXPECT_LT(std::fabs(x2), 2.0 * elastic_shift) << "slid at size ratio " << ratio;
     EXPECT_NEAR(end.velocity[1][0], 0.0, 1e-6 * g * dt * 1e3);
   }
+}
+
+TEST(HertzMindlin, RestitutionAtTheAutomaticTimeStepConvergesWithTimeStep) {
+  // e = 0.3, equal spheres at 1 m/s, from the automatic Δt (t_c/Δt ≈ 60) down to Δt/8. The normal
+  // damping sees the half-step velocity at the full-step overlap (the same in both tangential
+  // updates: the impact is head-on), which leaves an error of first order in Δt (measured:
+  // −4.0e-3, −1.0e-3, −7.9e-4, −4.9e-4 at Δt, Δt/2, Δt/4, Δt/8); it must shrink with Δt.
+  const auto params = paper_material(0.3, 0.0);
+  const double r = 1e-3, m = sphere_mass(r, density);
+  const double dt = physics::automatic_timestep(material, m, r);
+  std::vector<double> error;
+  for (double f : {1.0, 0.5, 0.25, 0.125}) error.push_back(restitution_of(collide(r, r, 1.0, params, 0.0, dt * f)) - 0.3);
+  EXPECT_LT(std::fabs(error[0]), 0.02 * 0.3) << "at the automatic time step";
+  for (std::size_t k = 1; k < error.size(); ++k) EXPECT_LT(std::fabs(error[k]), std::fabs(error[k - 1])) << k;
+  EXPECT_LT(std::fabs(error[3]), 0.25 * std::fabs(error[0]));
+  RecordProperty("restitution_error_dt_auto", std::to_string(error[0]));
+  RecordProperty("restitution_error_dt_auto_over_8", std::to_string(error[3]));
 }

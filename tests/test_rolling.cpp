@@ -202,10 +202,12 @@ TEST(Rolling, SingleSphereRollOffSeparatesAtTheRigidRollingAngle) {
 }
 
 // The defect the default update removes, kept as a check that the groove test can tell: LAMMPS
-// 2021's update holds the sphere at size ratio 3 past the rigid separation angle.
-TEST(Rolling, Lammps2021UpdateSticksInTheGrooveAtSizeRatio3) {
+// 2021's update holds the sphere past the rigid separation angle, the more the larger the size
+// ratio and converging only slowly with Δt (measured at θ0 = 25°: 2.0, 5.0 and 13.2 degrees late at
+// ratios 1, 3 and 10; at ratio 10, 8.6 and 6.9 degrees at Δt/2 and Δt/4).
+TEST(Rolling, Lammps2021UpdateSticksInTheGrooveAtSizeRatio10) {
   const double theta0 = 25.0 * kDegree;
-  const RollOff r = roll_off(2, 3.0, theta0, 1.0, physics::TangentialUpdate::lammps2021);
+  const RollOff r = roll_off(2, 10.0, theta0, 1.0, physics::TangentialUpdate::lammps2021);
   EXPECT_TRUE(std::isnan(r.angle) || r.angle > r.expected + 5.0 * kDegree)
       << "separated at " << r.angle / kDegree << " deg, rigid rolling " << r.expected / kDegree;
 }
