@@ -104,3 +104,17 @@ TEST(Config, EveryClassOfBadInputIsNamed) {
   e = error_for(deck + "\n[outptu]\nthermo = 3\n");
   EXPECT_THAT(e, HasSubstr("did you mean 'output'"));
 }
+
+TEST(Config, TangentialUpdateDefaultsToTimeConsistentAndNamesTheChoices) {
+  auto doc = InputDocument::parse_string(demo_text(), "demo.toml");
+  EXPECT_EQ(read_config(doc).material.tangential_update, "time_consistent");
+  doc.apply_override("material.tangential_update=\"lammps2021\"");
+  EXPECT_EQ(read_config(doc).material.tangential_update, "lammps2021");
+  std::string deck = demo_text();
+  deck.replace(deck.find("[material]\n"), 11, "[material]\ntangential_update = \"lammps\"\n");
+  const std::string e = error_for(deck);
+  EXPECT_THAT(e, HasSubstr("deck.toml"));
+  EXPECT_THAT(e, HasSubstr("tangential_update"));
+  EXPECT_THAT(e, HasSubstr("time_consistent"));
+  EXPECT_THAT(e, HasSubstr("lammps2021"));
+}
