@@ -15,6 +15,9 @@ import os
 import sys
 
 UPDATES = ("time_consistent", "lammps2021")
+# A control, where run: the time-consistent shear again with e perturbed at 1e-12 (round-off), whose
+# difference from the time-consistent run is the spread of two runs of one law at this N.
+CONTROL = "perturbed"
 COLUMNS = (("eta", "η"), ("solid_fraction", "φ"), ("z_mech", "Z_mech"), ("f_nr", "f_NR"))
 
 
@@ -35,7 +38,7 @@ def window_mean(rows, key, strain, window):
 def steps_to(rows, strain):
     first = rows[0]["step"]
     for r in rows:
-        if r["eps_1"] >= strain * (1 - 1e-9):
+        if r["eps_1"] >= strain * (1 - 1e-2):
             return int(r["step"] - first)
     return None
 
@@ -49,7 +52,7 @@ def main():
     strains = [float(s) for s in a.strains.split(",")]
     samples = sorted(d for d in os.listdir(a.root) if os.path.isdir(os.path.join(a.root, d)))
     print("| sample | I_dmax | ε1 | shear steps | " +
-          " | ".join(f"{label} tc | {label} 2021 | Δ{label}" for _, label in COLUMNS) + " |")
+          " | ".join(f"{label} tc | {label} 2021 | Δ{label} (control)" for _, label in COLUMNS) + " |")
     print("|---|---|---|---|" + "---|---|---|" * len(COLUMNS))
     for sample in samples:
         inertia = set()
@@ -65,8 +68,10 @@ def main():
                     runs[u] = shear_rows(p)
             if len(runs) < 2:
                 continue
+            p = os.path.join(a.root, sample, CONTROL, "I_" + I, "thermo.csv")
+            control = shear_rows(p) if os.path.exists(p) else None
             for e in strains:
-                reached = all(max(r["eps_1"] for r in rows) >= e * (1 - 1e-9) for rows in runs.values())
+                reached = all(max(r["eps_1"] for r in rows) >= e * (1 - 1e-2) for rows in runs.values())
                 if not reached:
                     continue
                 cells = []
@@ -77,7 +82,11 @@ def main():
                         cells += ["–", "–", "–"]
                         continue
                     fmt = "{:.4f}" if key != "z_mech" else "{:.3f}"
-                    cells += [fmt.format(tc), fmt.format(old), "{:+.4f}".format(tc - old)]
+                    spread = ""
+                    if control and max(r["eps_1"] for r in control) >= e * (1 - 1e-2):
+                        c, _ = window_mean(control, key, e, a.window)
+                        spread = " ({:+.4f})".format(tc - c)
+                    cells += [fmt.format(tc), fmt.format(old), "{:+.4f}".format(tc - old) + spread]
                 steps = steps_to(runs["time_consistent"], e)
                 print(f"| {sample} | {I} | {100 * e:g} % | {steps if steps is not None else '–'} | " +
                       " | ".join(cells) + " |")

@@ -119,16 +119,17 @@ KOKKOS_FORCEINLINE_FUNCTION void rotate_into_tangent_plane(Vec3& displacement, c
 //! plane into that of `normal`: the tilt (remove the normal part, keep the length: the spring
 //! lies in the previous plane, so this is the rotation between the two normals to second order
 //! in their angle), then the twist about the normal by `twist_angle`, as the Cayley rotation
-//! ((1 − τ²) h + 2τ n × h)/(1 + τ²), τ = twist_angle/2: exactly length-preserving, no trigonometry.
+//! (1 − 2τ²) h + 2τ (1 − τ²) n × h, τ = twist_angle/2: the Cayley rotation ((1 − τ²) h + 2τ n × h)/(1 + τ²)
+//! to O(τ⁴), so the length is kept to 2τ⁴ (a twist of a step is ~1e-4 rad: round-off) without
+//! trigonometry or a division.
 KOKKOS_FORCEINLINE_FUNCTION void carry_into_tangent_plane(Vec3& displacement, const Vec3& normal,
                                                           double twist_angle) {
   const double before2 = norm2(displacement);
   const Vec3 projected = displacement - dot(displacement, normal) * normal;
   const double after2 = norm2(projected);
   const double scale = after2 > 0.0 ? math::sqrt(before2 / (after2 > 0.0 ? after2 : 1.0)) : 0.0;
-  const double tau = 0.5 * twist_angle;
-  const double inverse = 1.0 / (1.0 + tau * tau);
-  const Vec3 twisted = ((1.0 - tau * tau) * inverse) * projected + (2.0 * tau * inverse) * cross(normal, projected);
+  const double tau = 0.5 * twist_angle, tau2 = tau * tau;
+  const Vec3 twisted = (1.0 - 2.0 * tau2) * projected + (2.0 * tau * (1.0 - tau2)) * cross(normal, projected);
   displacement = scale * twisted;
 }
 
@@ -144,7 +145,8 @@ struct MidStepSlip {
 KOKKOS_FORCEINLINE_FUNCTION MidStepSlip mid_step_slip(const ContactKinematics& c, double half_dt) {
   const Vec3 branch = c.distance * c.normal - half_dt * c.relative_velocity;  // l^{n+1/2}
   const double distance = math::sqrt(norm2(branch));
-  const Vec3 normal = (1.0 / distance) * branch;
+  const double inverse_distance = 1.0 / distance;
+  const Vec3 normal = inverse_distance * branch;
   // Contact-point lever arms: the middle of the overlap, a_i + a_j = |l|, so that a rigid rotation
   // of the pair has no slip, and F_t·v_t is the power of the force and torques (r − δ/2 arms).
   const double half_overlap = 0.5 * (c.radius_i + c.radius_j - distance);
@@ -152,7 +154,7 @@ KOKKOS_FORCEINLINE_FUNCTION MidStepSlip mid_step_slip(const ContactKinematics& c
   const Vec3 slip_mid = c.relative_velocity - dot(c.relative_velocity, normal) * normal + cross(normal, spin);
   MidStepSlip m;
   m.slip = slip_mid - dot(slip_mid, c.normal) * c.normal;
-  m.twist_rate = dot(normal, spin) / distance;
+  m.twist_rate = dot(normal, spin) * inverse_distance;
   return m;
 }
 
