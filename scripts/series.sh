@@ -84,18 +84,7 @@ echo "$name" > "$root/label"
 run_deck=$root/deck.toml
 cp "$deck" "$run_deck"
 if [ "$(grep -c '^[[:space:]]*\[\[stage\]\]' "$run_deck")" -lt 3 ]; then
-  cat >> "$run_deck" <<'EOF'
-
-# appended by scripts/series.sh: constant-p' triaxial compression (stage 3); settings by --set
-[[stage]]
-type = "triaxial"
-pressure = 1.0e5
-inertial_number = 1.0e-3
-diameter = "dmax"
-lateral = "constant_p"
-axial_strain = 0.02
-max_steps = 100000000
-EOF
+  cat "$here/scripts/triaxial_stage.toml" >> "$run_deck"
 fi
 
 fixed=(--set output.stage_checkpoints=true --set output.keep_checkpoints=100

@@ -31,18 +31,7 @@ deck_for() {  # SAMPLE -> OUTROOT/SAMPLE/deck.toml
   local sample=$1 deck=$root/$1/deck.toml
   mkdir -p "$root/$sample"
   cp "$here/inputs/paper/$sample.toml" "$deck"
-  cat >> "$deck" <<'EOF'
-
-# appended by scripts/tangential_update_study.sh: constant-p' triaxial compression (stage 3)
-[[stage]]
-type = "triaxial"
-pressure = 1.0e5
-inertial_number = 1.0e-3
-diameter = "dmax"
-lateral = "constant_p"
-axial_strain = 0.01
-max_steps = 100000000
-EOF
+  cat "$here/scripts/triaxial_stage.toml" >> "$deck"
   echo "$deck"
 }
 
