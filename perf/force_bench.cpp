@@ -206,7 +206,7 @@ int dump_forces(const std::string& path, const std::string& config, double n, do
     std::fprintf(stderr, "force_bench: cannot write %s\n", path.c_str());
     return 1;
   }
-  std::fprintf(f, "# polydem force dump 1\n# backend %s concurrency %d\n", ExecSpace::name(), ExecSpace::concurrency());
+  std::fprintf(f, "# polydem force dump 1\n# backend %s concurrency %d\n", ExecSpace::name(), ExecSpace().concurrency());
   std::fprintf(f, "# n %zu ratio %.17g phi %.17g skin %.17g dt %.17g levels %d\n", h.size(), ratio, phi, skin, dt,
                levels);
   std::fprintf(f, "# box %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", g.box.lo[0], g.box.lo[1],
@@ -231,7 +231,7 @@ int dump_forces(const std::string& path, const std::string& config, double n, do
   for (const auto& p : pairs) std::fprintf(f, "%lld %lld\n", static_cast<long long>(p.first), static_cast<long long>(p.second));
   const bool ok = std::fclose(f) == 0;
   std::printf("force_bench --dump %s: %s, %d threads, n = %zu, ratio %g, %d levels, %zu pairs, %d contacts, dt = %.6e s%s%s\n",
-              path.c_str(), ExecSpace::name(), ExecSpace::concurrency(), h.size(), ratio, levels,
+              path.c_str(), ExecSpace::name(), ExecSpace().concurrency(), h.size(), ratio, levels,
               pairs.size(), check.contacts, dt, config.empty() ? "" : "; state read from ", config.c_str());
   return ok ? 0 : 1;
 }
@@ -277,7 +277,7 @@ int main(int argc, char** argv) {
     }
     const double bandwidth = triad_bandwidth(20'000'000);
     std::printf("# force_bench: %s, %d threads; STREAM-triad bandwidth %.2f GB/s\n", ExecSpace::name(),
-                ExecSpace::concurrency(), bandwidth * 1e-9);
+                ExecSpace().concurrency(), bandwidth * 1e-9);
     std::printf("%9s %6s %9s %10s %12s %14s %14s %10s %14s\n", "n", "ratio", "pairs/p", "contacts/p",
                 "seconds/step", "particle-st/s", "bound p-st/s", "fraction", "cpu-s/step");
     for (double n : sizes)

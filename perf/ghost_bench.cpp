@@ -338,7 +338,7 @@ int main(int argc, char** argv) {
       std::vector<bool> dynamics;  // frozen?
       if (o.dynamics != "frozen") dynamics.push_back(false);
       if (o.dynamics != "free") dynamics.push_back(true);
-      const int threads = ExecSpace::concurrency();
+      const int threads = ExecSpace().concurrency();
 
       std::ostringstream info, ghost_table, step_table, rank_table;
       ghost_table << "| size ratio | N | box / d_max | grid | halo | owned / rank (mean) | ghosts max | ghosts mean "

@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
     if (status == 0)
       std::printf("# step_loop_bench: %s (concurrency %d), %s: %zu particles, tiled; %s search, skin %.3g d_min, "
                   "I_dmax %.3g\n",
-                  ExecSpace::name(), ExecSpace::concurrency(), data.c_str(), base.particles.size(), method.c_str(),
+                  ExecSpace::name(), ExecSpace().concurrency(), data.c_str(), base.particles.size(), method.c_str(),
                   skin_fraction, rate_i);
     for (std::size_t s = 0; status == 0 && s < sizes.size(); ++s) {
       const std::array<int, 3> counts = tile_counts(sizes[s], base.particles.size());
@@ -232,7 +232,7 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         if (out) {
           std::fprintf(out, "polydem,%s,%s,%.4g,%lld,1,%d,%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%lld,%s,%.6g,%.6g,%.4f,%.4f\n",
-                       method.c_str(), psd.c_str(), d_max / d_min, n, ExecSpace::concurrency(),
+                       method.c_str(), psd.c_str(), d_max / d_min, n, ExecSpace().concurrency(),
                        static_cast<long long>(done), seconds, rate_ps, neighbor, force, comm_s, other, rebuilds,
                        ExecSpace::name(), setup_seconds, build_seconds, pairs / n, 2.0 * check.contacts / n);
           std::fflush(out);

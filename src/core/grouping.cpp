@@ -6,7 +6,7 @@ Groups group_by_key(const IntView& key, int items, int groups) {
   IntView counts("grouping::counts", groups + 1);
   Kokkos::parallel_for(
       "polydem::group_count", Kokkos::RangePolicy<ExecSpace>(0, items),
-      KOKKOS_LAMBDA(const int k) { Kokkos::atomic_increment(&counts(key(k))); });
+      KOKKOS_LAMBDA(const int k) { Kokkos::atomic_add(&counts(key(k)), 1); });
   IntView start("grouping::start", groups + 1);
   Kokkos::parallel_scan(
       "polydem::group_scan", Kokkos::RangePolicy<ExecSpace>(0, groups + 1),
