@@ -189,6 +189,9 @@ if command -v mpicxx >/dev/null; then
 else
   fail "no mpicxx"
 fi
+# Both builds take the bundle's Kokkos 3.4.01 (the GPU machine has no network, and Kokkos 4.6.01
+# does not compile with CUDA 13): no download attempt, the same Kokkos for the CPU reference.
+export POLYDEM_KOKKOS_SOURCE=debian
 if [ ! -f "$repo/.deps/kokkos-3.4.01/.extracted" ]; then
   if [ -f "$bundle/kokkos-3.4.01/.extracted" ]; then
     mkdir -p "$repo/.deps" && rm -rf "$repo/.deps/kokkos-3.4.01" && cp -a "$bundle/kokkos-3.4.01" "$repo/.deps/kokkos-3.4.01"

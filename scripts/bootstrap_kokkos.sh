@@ -4,12 +4,13 @@
 #   scripts/bootstrap_kokkos.sh BACKEND INSTALL_PREFIX      BACKEND = openmp | cuda
 # The source, in this order:
 #   1. the Kokkos 4.6.01 release tarball: POLYDEM_KOKKOS_TARBALL (a local copy), else one cached
-#      in .deps/download/, else downloaded from GitHub (curl, 5 s to connect, 60 s in all; skipped
-#      with POLYDEM_KOKKOS_DOWNLOAD=0); built with Kokkos_ENABLE_DEPRECATED_CODE_4=OFF, so that
-#      polydem keeps compiling without what Kokkos 5 removes. Not for BACKEND=cuda: Kokkos 4.6.01
-#      does not compile with CUDA 13 (README, "Building by hand").
+#      in .deps/download/, else downloaded from GitHub (curl, 5 s to connect, 60 s in all); built
+#      with Kokkos_ENABLE_DEPRECATED_CODE_4=OFF, so that polydem keeps compiling without what
+#      Kokkos 5 removes. Not for BACKEND=cuda: Kokkos 4.6.01 does not compile with CUDA 13
+#      (README, "Building by hand").
 #   2. Kokkos 3.4.01 from Debian's trilinos 13.2.0 source package (apt-get source), with the
 #      patches in cmake/kokkos-patches/ (CUDA 13, HOPPER90).
+# POLYDEM_KOKKOS_SOURCE = auto (default: 1, else 2) | release (1 or an error) | debian (2 only).
 # Every tarball is checked against its sha256 below. One line on stderr says which source is used
 # (stderr: `make` sends CMake's own output to /dev/null). Sources are cached inside the clone
 # (.deps/, git-ignored). Idempotent: a stamp file in INSTALL_PREFIX skips work already done.
@@ -37,8 +38,12 @@ if [ -f "$stamp" ]; then
 fi
 mkdir -p "$deps/download"
 
+choice=${POLYDEM_KOKKOS_SOURCE:-auto}
+case "$choice" in auto|release|debian) ;; *) say "POLYDEM_KOKKOS_SOURCE=$choice: auto, release or debian"; exit 1 ;; esac
+
 # Prints the path of a checked Kokkos $release tarball, or nothing (with the reason on stderr).
 release_tarball() {
+  [ "$choice" != debian ] || return 0
   if [ "$backend" = cuda ]; then
     say "Kokkos $release not used for CUDA: it does not compile with CUDA 13 (README)"; return 0
   fi
@@ -50,7 +55,6 @@ release_tarball() {
   local cached=$deps/download/kokkos-$release.tar.gz
   if [ -f "$cached" ] && sha_ok "$cached" "$release_sha256"; then echo "$cached"; return 0; fi
   rm -f "$cached"
-  if [ "${POLYDEM_KOKKOS_DOWNLOAD:-1}" = 0 ]; then say "download of Kokkos $release skipped (POLYDEM_KOKKOS_DOWNLOAD=0)"; return 0; fi
   if ! curl -fsSL --connect-timeout 5 --max-time 60 -o "$cached.part" "$release_url" 2>/dev/null; then
     rm -f "$cached.part"; say "download of $release_url failed (no network?)"; return 0
   fi
@@ -61,6 +65,7 @@ release_tarball() {
 }
 
 tarball=$(release_tarball) || exit 1
+if [ -z "$tarball" ] && [ "$choice" = release ]; then say "error: no Kokkos $release (POLYDEM_KOKKOS_SOURCE=release)"; exit 1; fi
 if [ -n "$tarball" ]; then
   version=$release
   src="$deps/kokkos-$release"

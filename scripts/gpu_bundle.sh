@@ -238,7 +238,7 @@ stamp "Kokkos 3.4.01 source"
 if [ ! -f "$repo/.deps/kokkos-3.4.01/.extracted" ]; then
   # bootstrap_kokkos.sh fetches (apt-get source), extracts and patches the source first and checks
   # the backend afterwards: an unknown backend stops it before any build.
-  bash "$repo/scripts/bootstrap_kokkos.sh" source-only "$bundle/tmp-kokkos" >/dev/null 2>&1 || true
+  POLYDEM_KOKKOS_SOURCE=debian bash "$repo/scripts/bootstrap_kokkos.sh" source-only "$bundle/tmp-kokkos" >/dev/null 2>&1 || true
   rm -rf "$bundle/tmp-kokkos" "$bundle/tmp-kokkos-build"
 fi
 [ -f "$repo/.deps/kokkos-3.4.01/.extracted" ] || { echo "no Kokkos source in .deps/kokkos-3.4.01" >&2; exit 1; }
