@@ -105,6 +105,16 @@ add_test(NAME determinism_two_threads
 set_tests_properties(determinism_two_threads PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2"
                      PROCESSORS 2)
 
+# What a GPU runs, on two OpenMP threads (the binning's and the list fills' atomics race for
+# real, the gather's rows run side by side): the gather assembly against the host passes, bit for
+# bit, and every search's list against the host-side brute-force oracle. The ghost exchange's
+# device packing and its host-staged MPI path are in test_mpi_domain.
+add_test(NAME device_paths_two_threads_gather
+         COMMAND test_contact_history --gtest_filter=ContactHistory.SerialAndGatherAssemblyGiveTheSameBits)
+add_test(NAME device_paths_two_threads_neighbor COMMAND test_neighbor --gtest_filter=*BruteForcePairSet*)
+set_tests_properties(device_paths_two_threads_gather device_paths_two_threads_neighbor PROPERTIES
+                     ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2" PROCESSORS 2)
+
 add_test(NAME cli_mpi_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_mpi_ranks.sh
          $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
 set_tests_properties(cli_mpi_ranks PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" PROCESSORS 2

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <random>
@@ -182,6 +183,40 @@ TEST(Domain, StepZeroContactsAndForcesEqualTheSingleProcessOnes) {
     MPI_Allreduce(&owned, &total, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
     EXPECT_EQ(total, static_cast<int>(packing.sample.particles.size()));
   }
+}
+
+TEST(Domain, HostStagedMessagesGiveTheDirectOnesBits) {
+  // A device build without gpu_aware hands MPI host copies of its device-packed buffers; forced
+  // here on host memory, that path must give the direct path's bits through migrations, border
+  // rebuilds, forward and reverse communication.
+  const Packing packing = ratio10_packing();
+  constexpr int kSteps = 200;
+  std::map<GlobalId, std::array<double, 9>> final_state[2];
+  for (const bool staged : {false, true}) {
+    TestRun run = make_run(packing.sample.particles, packing.sample.box, packing.dt, packing.skin, true);
+    if (staged) run.exchange->force_host_staging();
+    run.simulation->setup();
+    ASSERT_EQ(run.simulation->run(kSteps), kSteps);
+    const comm::ExchangeStats& stats = run.exchange->stats();
+    if (world_size() > 1) {
+      EXPECT_GT(stats.migrations, 1);
+      EXPECT_EQ(stats.staged_messages > 0, staged);
+    }
+    const HostParticles h = run.simulation->state().particles.copy_to_host();
+    for (std::size_t i = 0; i < h.size(); ++i) {
+      auto& row = final_state[staged][h.id[i]];
+      for (int d = 0; d < 3; ++d) {
+        row[d] = h.position[i][d];
+        row[3 + d] = h.velocity[i][d];
+        row[6 + d] = h.angular_velocity[i][d];
+      }
+    }
+  }
+  ASSERT_EQ(final_state[0].size(), final_state[1].size());
+  int differing = 0;
+  for (const auto& [id, row] : final_state[0])
+    differing += std::memcmp(row.data(), final_state[1].at(id).data(), sizeof(row)) != 0;
+  EXPECT_EQ(app::max_over_ranks(MPI_COMM_WORLD, static_cast<double>(differing)), 0.0);
 }
 
 namespace {

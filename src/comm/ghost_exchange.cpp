@@ -114,7 +114,8 @@ HaloTable make_halo_table(MPI_Comm comm, const Particles& particles, double skin
 }
 
 GhostExchange::GhostExchange(Decomposition decomposition, bool gpu_aware)
-    : decomposition_(std::move(decomposition)), gpu_aware_(gpu_aware) {}
+    : decomposition_(std::move(decomposition)),
+      host_staged_(!Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible && !gpu_aware) {}
 
 void GhostExchange::set_halos(const HaloTable& halos, double skin) {
   halos_ = halos;
@@ -125,13 +126,13 @@ void GhostExchange::sendrecv_known(int to, int from, const Buffer& send, int sen
                                    int receive_values, int tag) {
   MPI_Comm comm = decomposition_.comm();
   Kokkos::fence();
-  constexpr bool host_accessible = Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
-  if (host_accessible || gpu_aware_) {
+  if (!host_staged_) {
     MPI_Sendrecv(send.data(), send_values, MPI_DOUBLE, to, tag, receive.data(), receive_values, MPI_DOUBLE, from,
                  tag, comm, MPI_STATUS_IGNORE);
     return;
   }
   // Host-staged: only the used part of each buffer crosses the bus.
+  ++stats_.staged_messages;
   if (static_cast<int>(host_send_.extent(0)) < send_values)
     host_send_ = Kokkos::View<double*, HostSpace>(Kokkos::ViewAllocateWithoutInitializing("comm::host_send"), send_values);
   if (static_cast<int>(host_receive_.extent(0)) < receive_values)

@@ -65,6 +65,7 @@ struct ExchangeStats {
   int stages = 0;                   //!< messages per forward communication
   long long forward_bytes = 0;      //!< bytes this rank sends per forward communication
   long long migrations = 0;         //!< migrate() calls
+  long long staged_messages = 0;    //!< messages MPI got as host copies (see force_host_staging)
 };
 
 class GhostExchange {
@@ -75,6 +76,9 @@ class GhostExchange {
   MPI_Comm comm() const { return decomposition_.comm(); }
   void set_halos(const HaloTable& halos, double skin);
   const HaloTable& halos() const { return halos_; }
+  //! Hands MPI host copies of the buffers even where it could take them as they are: the path
+  //! of device memory without gpu_aware, which a host build would otherwise never run (tests).
+  void force_host_staging() { host_staged_ = true; }
 
   //! Drops the ghosts and sends every owned particle outside this subdomain (positions wrapped
   //! into the box) to its owner, with all per-particle data and the records it carries; received
@@ -112,7 +116,7 @@ class GhostExchange {
                       int receive_values, int tag);
 
   Decomposition decomposition_;
-  bool gpu_aware_ = false;
+  bool host_staged_ = false;  //!< MPI gets host copies: device memory and no gpu_aware (or forced)
   HaloTable halos_;
   double skin_ = 0.0;
   std::vector<Stage> stages_;
