@@ -74,7 +74,7 @@ fi
 data=$repo/perf/data/A10.n2000.data
 py=python3
 multiarch=x86_64-linux-gnu
-status=0
+status=0 gpu_seen=0
 SECONDS=0
 stamp() { echo "[gpu_check $(date +%H:%M:%S) +${SECONDS}s] $*"; }
 fail() { echo "[gpu_check $(date +%H:%M:%S) +${SECONDS}s] FAILED: $*"; status=1; }
@@ -112,6 +112,9 @@ if [ "$dry" != 1 ]; then
   command -v nvcc >/dev/null || fail "nvcc not found (PATH, /usr/local/cuda/bin)"
   { nvcc --version | tail -2; command -v nvidia-smi >/dev/null && nvidia-smi --query-gpu=name,memory.total,driver_version,compute_cap --format=csv,noheader; } \
     2>&1 | sed 's/^/# /' | tee -a "$out/environment.txt"
+  # Without a GPU the builds still run (a compile check); the GPU phases are skipped after them.
+  nvidia-smi -L 2>/dev/null | grep -q '^GPU ' && gpu_seen=1 || gpu_seen=0
+  [ $gpu_seen = 1 ] || echo "# GPU: none visible (nvidia-smi -L lists none)" | tee -a "$out/environment.txt"
 fi
 # The first python3 with numpy (PATH's may be a bare one, e.g. pyenv's, beside the system's).
 for candidate in python3 /usr/bin/python3 /usr/local/bin/python3; do
@@ -240,6 +243,10 @@ if [ "$dry" != 1 ]; then
 fi
 if wait "$host_pid"; then host_ok=1; else fail "OpenMP build (logs in $out/logs)"; fi
 cat "$out/logs/host-pipeline.out"
+if [ "$dry" != 1 ] && [ $gpu_seen = 0 ]; then
+  fail "no GPU visible (nvidia-smi -L lists none): phases d and e skipped (the CUDA pipeline $([ $cuda_ok = 1 ] && echo passed || echo failed))"
+  cuda_ok=0  # nothing to run it on
+fi
 for n in configure-host configure-cuda; do
   [ -f "$out/logs/$n.log" ] && grep -E "polydem: Kokkos|HDF5|Found MPI" "$out/logs/$n.log" | sed "s/^/# $n: /" >> "$out/environment.txt"
 done
@@ -304,7 +311,7 @@ PY
     gzip -c "$ref" > "$out/dump_cpu.txt.gz"; gzip -c "$other" > "$out/$(basename "$other").gz"
   fi
 else
-  fail "correctness not run (build failed)"
+  fail "correctness not run (no build, or no GPU)"
 fi
 
 # ---------------------------------------------------------------------------------------------
@@ -321,7 +328,7 @@ if [ $cuda_ok = 1 ] && [ "$(left)" -gt 60 ]; then
     --n "$sizes" --steps "$steps" --max-seconds "$per" --csv "$csv" || fail "step_loop_bench ($([ "$dry" = 1 ] && echo 2 threads || echo GPU))"
   grep -E '^ +N |^#' "$out/logs/step-gpu.log" | sed 's/^/  /'
 else
-  fail "GPU timings skipped (no build or no time left)"
+  fail "GPU timings skipped (no build, no GPU or no time left)"
 fi
 if [ $host_ok = 1 ] && [ "$dry" != 1 ] && [ "$(left)" -gt 50 ]; then
   stamp "phase e: CPU reference row (OpenMP, $cores threads, N = 1e5)"
