@@ -55,6 +55,7 @@ release_tarball() {
   local cached=$deps/download/kokkos-$release.tar.gz
   if [ -f "$cached" ] && sha_ok "$cached" "$release_sha256"; then echo "$cached"; return 0; fi
   rm -f "$cached"
+  command -v curl >/dev/null || { say "no curl: download of Kokkos $release skipped"; return 0; }
   if ! curl -fsSL --connect-timeout 5 --max-time 60 -o "$cached.part" "$release_url" 2>/dev/null; then
     rm -f "$cached.part"; say "download of $release_url failed (no network?)"; return 0
   fi

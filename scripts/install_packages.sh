@@ -3,7 +3,7 @@
 # Also adds a deb-src entry so that `apt-get source trilinos` (the Kokkos 3.4.01 source) works.
 set -euo pipefail
 
-packages=(cmake ninja-build g++ make pkg-config dpkg-dev xz-utils patch
+packages=(cmake ninja-build g++ make pkg-config dpkg-dev xz-utils patch curl
           libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
           libeigen3-dev libtomlplusplus-dev libcli11-dev libgtest-dev libgmock-dev
           python3 python3-numpy python3-matplotlib python3-h5py lammps)
