@@ -13,7 +13,7 @@ if(POLYDEM_BACKEND STREQUAL "cuda" AND NOT Kokkos_ROOT AND NOT DEFINED ENV{Kokko
   execute_process(COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/bootstrap_kokkos.sh cuda
                           ${POLYDEM_KOKKOS_PREFIX} RESULT_VARIABLE _kk_rc)
   if(NOT _kk_rc EQUAL 0)
-    message(FATAL_ERROR "building Kokkos (cuda) from the trilinos source package failed")
+    message(FATAL_ERROR "building Kokkos (cuda, scripts/bootstrap_kokkos.sh) failed")
   endif()
   set(CMAKE_CXX_COMPILER "${POLYDEM_KOKKOS_PREFIX}/bin/nvcc_wrapper" CACHE FILEPATH "" FORCE)
   set(Kokkos_ROOT "${POLYDEM_KOKKOS_PREFIX}")
@@ -46,7 +46,7 @@ if(NOT CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper" AND CMAKE_CXX_COMPILER_ID MATCH
 endif()
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
-include(PolydemKokkos)   # find_package(Kokkos 3.4) or build 3.4.01 from Debian's trilinos source
+include(PolydemKokkos)   # a user's Kokkos (>= 3.4), else one built by scripts/bootstrap_kokkos.sh
 
 find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -116,6 +116,9 @@ if(CMAKE_CXX_COMPILER MATCHES "nvcc_wrapper")
   # Pure host code (toml++ and CLI11 do not parse under nvcc): nvcc_wrapper hands these files
   # straight to the host compiler.
   set_source_files_properties(src/app/input_reader.cpp src/app/cli.cpp PROPERTIES COMPILE_OPTIONS --host-only)
+  # A __host__ __device__ function calling a __host__ one cannot run on the GPU, yet nvcc only
+  # warns (#20011): an error here, in the library and in everything built on it (perf, tests).
+  target_compile_options(polydem_lib PUBLIC "SHELL:-Xcudafe --diag_error=20011")
 else()
   target_compile_options(polydem_lib PRIVATE -Wall -Wextra)
 endif()
