@@ -62,38 +62,13 @@ endif()
 
 # ---------------------------------------------------------------------------------------------
 # libpolydem: everything but main(); the executable, the tests and the benchmarks link it.
+# Listed floor by floor, bottom up (README, Layout; tests/check_layering.sh keeps the includes so).
 add_library(polydem_lib
   src/core/box.cpp
   src/core/particles.cpp
   src/core/pair_records.cpp
   src/core/grouping.cpp
-  src/comm/decomposition.cpp
-  src/comm/ghost_exchange.cpp
-  src/comm/distribute.cpp
   src/core/integrator.cpp
-  src/physics/contact_forces.cpp
-  src/physics/restitution.cpp
-  src/physics/contact_statistics.cpp
-  src/app/input_reader.cpp
-  src/app/config.cpp
-  src/app/lammps_data.cpp
-  src/app/sample.cpp
-  src/app/simulation.cpp
-  src/app/thermo.cpp
-  src/app/cli.cpp
-  src/app/driver.cpp
-  src/app/atomic_file.cpp
-  src/app/contact_module.cpp
-  src/app/dump_output.cpp
-  src/app/hdf5_io.cpp
-  src/app/hdf5_snapshot.cpp
-  src/app/checkpoint.cpp
-  src/app/signals.cpp
-  src/app/diagnostics.cpp
-  src/app/stress_servo_module.cpp
-  src/app/triaxial_module.cpp
-  src/app/distributions.cpp
-  src/app/time_series_file.cpp
   src/neighbor/size_levels.cpp
   src/neighbor/cell_grid.cpp
   src/neighbor/stencil.cpp
@@ -102,6 +77,32 @@ add_library(polydem_lib
   src/neighbor/brute_force_search.cpp
   src/neighbor/neighbor_search.cpp
   src/neighbor/rebuild_criterion.cpp
+  src/comm/decomposition.cpp
+  src/comm/ghost_exchange.cpp
+  src/comm/distribute.cpp
+  src/physics/contact_forces.cpp
+  src/physics/restitution.cpp
+  src/physics/contact_statistics.cpp
+  src/run/simulation.cpp
+  src/run/contact_module.cpp
+  src/io/lammps_data.cpp
+  src/io/atomic_file.cpp
+  src/io/dump_output.cpp
+  src/io/hdf5_io.cpp
+  src/io/hdf5_snapshot.cpp
+  src/io/checkpoint.cpp
+  src/io/time_series_file.cpp
+  src/analysis/thermo.cpp
+  src/analysis/diagnostics.cpp
+  src/analysis/distributions.cpp
+  src/protocol/sample.cpp
+  src/protocol/stress_servo_module.cpp
+  src/protocol/triaxial_module.cpp
+  src/app/input_reader.cpp
+  src/app/config.cpp
+  src/app/cli.cpp
+  src/app/driver.cpp
+  src/app/signals.cpp
 )
 set_target_properties(polydem_lib PROPERTIES OUTPUT_NAME polydem)
 target_include_directories(polydem_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

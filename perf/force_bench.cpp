@@ -38,7 +38,7 @@
 #include <utility>
 #include <vector>
 
-#include "app/sample.hpp"
+#include "protocol/sample.hpp"
 #include "neighbor/neighbor_search.hpp"
 #include "physics/material.hpp"
 #include "physics/contact_forces.hpp"

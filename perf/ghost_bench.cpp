@@ -43,9 +43,9 @@
 #include <string>
 #include <vector>
 
-#include "app/contact_module.hpp"
-#include "app/sample.hpp"
-#include "app/simulation.hpp"
+#include "run/contact_module.hpp"
+#include "protocol/sample.hpp"
+#include "run/simulation.hpp"
 #include "comm/decomposition.hpp"
 #include "comm/distribute.hpp"
 #include "comm/ghost_exchange.hpp"

@@ -34,8 +34,8 @@
 #include <string>
 #include <vector>
 
-#include "app/lammps_data.hpp"
-#include "app/sample.hpp"
+#include "io/lammps_data.hpp"
+#include "protocol/sample.hpp"
 #include "neighbor/multi_level_search.hpp"
 #include "neighbor/neighbor_search.hpp"
 

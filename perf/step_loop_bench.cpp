@@ -37,9 +37,9 @@
 #include <string>
 #include <vector>
 
-#include "app/contact_module.hpp"
-#include "app/lammps_data.hpp"
-#include "app/simulation.hpp"
+#include "run/contact_module.hpp"
+#include "io/lammps_data.hpp"
+#include "run/simulation.hpp"
 #include "bench_options.hpp"
 #include "comm/decomposition.hpp"
 #include "comm/ghost_exchange.hpp"

@@ -150,3 +150,6 @@ add_test(NAME plot_series_script
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_series_plot.sh ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/plot_series ${POLYDEM_SYSTEM_PYTHON} $<TARGET_FILE:polydem>)
 set_tests_properties(plot_series_script PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" SKIP_RETURN_CODE 77)
+
+# The floors of src/ (README, Layout): includes point downwards only, every header says what it holds.
+add_test(NAME source_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_layering.sh ${PROJECT_SOURCE_DIR}/src)

@@ -34,7 +34,7 @@ directory = "$work/run"
 thermo = 10
 DECK
 "$polydem" "$work/tiny.toml" >"$work/polydem.log" 2>&1 || { cat "$work/polydem.log"; exit 1; }
-# Distributions at two strains, in the layout app/distributions.hpp documents (a plain run writes
+# Distributions at two strains, in the layout analysis/distributions.hpp documents (a plain run writes
 # none: they come from triaxial stages).
 { echo "stage,step,axial_strain,contacts,mean_normal_force,bin_lo,bin_hi,count,pdf"
   for s in 100:0 900:0.01; do for k in 0 1 2 3; do

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Reads a polydem snapshot series with h5py and xml.etree, as a user's script would:
 python3 tests/check_snapshot.py DIR.  Checks the documented layout of every snapshot_*.h5
-(src/app/hdf5_snapshot.hpp) and that DIR/polydem.xmf is a temporal collection whose every
+(src/io/hdf5_snapshot.hpp) and that DIR/polydem.xmf is a temporal collection whose every
 DataItem names an existing dataset of the declared shape.  Exit 77 (CTest: skipped) without h5py.
 """
 import glob

@@ -4,7 +4,7 @@
 #include <utility>
 #include <vector>
 
-#include "app/simulation.hpp"
+#include "run/simulation.hpp"
 #include "physics/contact_forces.hpp"
 
 namespace polydem::testing {

@@ -1,12 +1,12 @@
 #pragma once
-// A dense random periodic packing for tests: a non-touching random cloud (app/sample.hpp),
+// A dense random periodic packing for tests: a non-touching random cloud (protocol/sample.hpp),
 // compressed affinely to the requested solid fraction (overlaps appear; fine for data-movement
 // and determinism tests, and for short dynamic runs with a suitably small time step).
 #include <cmath>
 #include <random>
 
-#include "app/sample.hpp"
-#include "app/simulation.hpp"
+#include "protocol/sample.hpp"
+#include "run/simulation.hpp"
 
 namespace polydem::testing {
 

@@ -18,8 +18,8 @@
 #include <thread>
 
 #include "packing_fixture.hpp"
-#include "app/checkpoint.hpp"
-#include "app/sample.hpp"
+#include "io/checkpoint.hpp"
+#include "protocol/sample.hpp"
 #include "app/signals.hpp"
 #include "contact_test_rig.hpp"
 

@@ -9,7 +9,7 @@
 #include <numeric>
 #include <random>
 
-#include "app/contact_module.hpp"
+#include "run/contact_module.hpp"
 #include "contact_test_rig.hpp"
 #include "neighbor/neighbor_search.hpp"
 #include "packing_fixture.hpp"

@@ -4,11 +4,11 @@
 
 #include <cmath>
 
-#include "app/diagnostics.hpp"
-#include "app/distributions.hpp"
+#include "analysis/diagnostics.hpp"
+#include "analysis/distributions.hpp"
 #include "physics/contact_statistics.hpp"
-#include "app/sample.hpp"
-#include "app/stress_servo_module.hpp"
+#include "protocol/sample.hpp"
+#include "protocol/stress_servo_module.hpp"
 #include "physics/material.hpp"
 #include "contact_test_rig.hpp"
 

@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "app/simulation.hpp"
+#include "run/simulation.hpp"
 
 using namespace polydem;
 using namespace polydem::app;

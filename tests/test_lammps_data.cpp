@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <fstream>
 
-#include "app/lammps_data.hpp"
-#include "app/sample.hpp"
+#include "io/lammps_data.hpp"
+#include "protocol/sample.hpp"
 
 using namespace polydem;
 using namespace polydem::app;

@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
-#include "app/lammps_data.hpp"
-#include "app/sample.hpp"
+#include "io/lammps_data.hpp"
+#include "protocol/sample.hpp"
 #include "contact_test_rig.hpp"
 #include "physics/restitution.hpp"
 

@@ -12,9 +12,9 @@
 #include <memory>
 #include <random>
 
-#include "app/contact_module.hpp"
-#include "app/rank_reduce.hpp"
-#include "app/thermo.hpp"
+#include "run/contact_module.hpp"
+#include "run/rank_reduce.hpp"
+#include "analysis/thermo.hpp"
 #include "comm/decomposition.hpp"
 #include "comm/distribute.hpp"
 #include "comm/ghost_exchange.hpp"

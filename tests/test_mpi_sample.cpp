@@ -5,7 +5,7 @@
 
 #include <cstring>
 
-#include "app/sample.hpp"
+#include "protocol/sample.hpp"
 
 using namespace polydem::app;
 

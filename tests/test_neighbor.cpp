@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "app/sample.hpp"
+#include "protocol/sample.hpp"
 #include "core/box.hpp"
 #include "core/particles.hpp"
 #include "neighbor/multi_level_search.hpp"

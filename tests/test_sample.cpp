@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "app/sample.hpp"
+#include "protocol/sample.hpp"
 
 using namespace polydem;
 using namespace polydem::app;

@@ -11,8 +11,8 @@
 #include <map>
 #include <sstream>
 
-#include "app/contact_module.hpp"
-#include "app/hdf5_snapshot.hpp"
+#include "run/contact_module.hpp"
+#include "io/hdf5_snapshot.hpp"
 #include "contact_test_rig.hpp"
 #include "packing_fixture.hpp"
 

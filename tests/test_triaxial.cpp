@@ -6,10 +6,10 @@
 #include <cmath>
 #include <map>
 
-#include "app/diagnostics.hpp"
-#include "app/sample.hpp"
-#include "app/stress_servo_module.hpp"
-#include "app/triaxial_module.hpp"
+#include "analysis/diagnostics.hpp"
+#include "protocol/sample.hpp"
+#include "protocol/stress_servo_module.hpp"
+#include "protocol/triaxial_module.hpp"
 #include "contact_test_rig.hpp"
 #include "physics/contact_statistics.hpp"
 #include "physics/material.hpp"

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "app/dump_output.hpp"
+#include "io/dump_output.hpp"
 #include "app/input_reader.hpp"
-#include "app/sample.hpp"
+#include "protocol/sample.hpp"
 
 namespace polydem::app {
 

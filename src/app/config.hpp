@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "protocol/sample_config.hpp"
+
 namespace polydem::app {
 
 class InputDocument;
@@ -20,20 +22,6 @@ struct MaterialConfig {
   double tangential_damping = 0.0;  //!< x_γt: η_t = x_γt η_n (LAMMPS mindlin's x_gamma_t)
   //! time_consistent | lammps2021 (physics/hertz_mindlin.hpp, TangentialUpdate)
   std::string tangential_update = "time_consistent";
-};
-
-struct SampleConfig {
-  std::string file;              //!< LAMMPS data file to read; empty = generate a random cloud
-  std::string psd = "log-linear";  //!< mono | log-linear | linear | curve
-  //! psd = "curve": grading points (diameter m, fraction of volume passing), from `grading` or
-  //! `grading_file`.
-  std::vector<double> grading_diameter, grading_passing;
-  double size_ratio = 1.0;       //!< χ = d_max / d_min
-  double d_max = 1e-3;           //!< largest diameter (m)
-  std::int64_t particles = 1000;
-  std::uint64_t seed = 1;
-  double solid_fraction = 0.1;   //!< of the generated non-touching cloud
-  std::vector<int> frozen_types; //!< LAMMPS atom types (of `file`) whose velocities are held
 };
 
 struct NeighborConfig {
@@ -86,7 +74,7 @@ struct OutputConfig {
   int keep_checkpoints = 3;
   bool stage_checkpoints = false;        //!< also a checkpoint at the end of every stage
   //! Normal-force PDF and connectivity histogram when a triaxial stage passes these axial strains
-  //! (see app/distributions.hpp); empty: none.
+  //! (see analysis/distributions.hpp); empty: none.
   std::vector<double> distribution_strains;
   double distribution_bin = 0.1;         //!< bin width of the force PDF, in units of <N>
   std::vector<std::string> dump_fields{"id", "position", "velocity", "angular_velocity", "force", "torque",

@@ -1,6 +1,6 @@
 #pragma once
 //! Stress servo for the periodic cell: the control law that turns a stress error into a box strain
-//! rate. Plain functions over a parameter struct; the module that applies them is in app/.
+//! rate. Plain functions over a parameter struct; the modules that apply them are in protocol/.
 //!
 //! Law (per stress-controlled axis, or all three for isotropic compression), positive ε̇ = extension:
 //!  - below σ_t / 2 the packing is not load-bearing (a loose cloud, or one whose few transient

@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <memory>
 
-#include "app/contact_module.hpp"
-#include "app/diagnostics.hpp"
+#include "run/contact_module.hpp"
+#include "analysis/diagnostics.hpp"
 #include "physics/stress_servo.hpp"
 
 namespace polydem::app {

@@ -1,12 +1,12 @@
-#include "app/diagnostics.hpp"
+#include "analysis/diagnostics.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
-#include "app/rank_reduce.hpp"
-#include "app/thermo.hpp"
+#include "run/rank_reduce.hpp"
+#include "analysis/thermo.hpp"
 #include "physics/contact_statistics.hpp"
 
 namespace polydem::app {

@@ -15,8 +15,8 @@
 #include <memory>
 #include <string>
 
-#include "app/contact_module.hpp"
-#include "app/diagnostics.hpp"
+#include "run/contact_module.hpp"
+#include "analysis/diagnostics.hpp"
 #include "physics/stress_servo.hpp"
 
 namespace polydem::app {

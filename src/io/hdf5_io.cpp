@@ -1,4 +1,4 @@
-#include "app/hdf5_io.hpp"
+#include "io/hdf5_io.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-#include "app/hdf5_snapshot.hpp"
+#include "io/hdf5_snapshot.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +8,8 @@
 #include <regex>
 #include <sstream>
 
-#include "app/atomic_file.hpp"
-#include "app/hdf5_io.hpp"
+#include "io/atomic_file.hpp"
+#include "io/hdf5_io.hpp"
 #include "physics/contact_statistics.hpp"
 
 namespace polydem::app {

@@ -1,4 +1,4 @@
-#include "app/triaxial_module.hpp"
+#include "protocol/triaxial_module.hpp"
 
 #include <algorithm>
 #include <cmath>

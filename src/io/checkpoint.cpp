@@ -1,4 +1,4 @@
-#include "app/checkpoint.hpp"
+#include "io/checkpoint.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -9,9 +9,9 @@
 #include <regex>
 #include <stdexcept>
 
-#include "app/atomic_file.hpp"
-#include "app/hdf5_io.hpp"
-#include "app/rank_reduce.hpp"
+#include "io/atomic_file.hpp"
+#include "io/hdf5_io.hpp"
+#include "run/rank_reduce.hpp"
 #include "comm/distribute.hpp"
 
 namespace polydem::app {

@@ -1,4 +1,4 @@
-#include "app/sample.hpp"
+#include "protocol/sample.hpp"
 
 #include <algorithm>
 #include <cmath>

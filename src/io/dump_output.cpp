@@ -1,9 +1,9 @@
-#include "app/dump_output.hpp"
+#include "io/dump_output.hpp"
 
 #include <algorithm>
 #include <iomanip>
 
-#include "app/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 namespace polydem::app {
 

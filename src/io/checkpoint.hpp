@@ -44,8 +44,8 @@
 #include <memory>
 #include <string>
 
-#include "app/contact_module.hpp"
-#include "app/simulation.hpp"
+#include "run/contact_module.hpp"
+#include "run/simulation.hpp"
 #include "comm/decomposition.hpp"
 
 namespace polydem::app {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "app/simulation.hpp"
+#include "run/simulation.hpp"
 #include "core/fenced_clock.hpp"
 #include "comm/ghost_exchange.hpp"
 #include "neighbor/neighbor_search.hpp"

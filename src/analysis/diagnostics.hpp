@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "app/contact_module.hpp"
+#include "run/contact_module.hpp"
 #include "core/particles.hpp"
 
 namespace polydem::app {

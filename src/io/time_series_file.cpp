@@ -1,11 +1,11 @@
-#include "app/time_series_file.hpp"
+#include "io/time_series_file.hpp"
 
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
-#include "app/atomic_file.hpp"
-#include "app/hdf5_io.hpp"
+#include "io/atomic_file.hpp"
+#include "io/hdf5_io.hpp"
 
 namespace polydem::app {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "app/simulation.hpp"
+#include "run/simulation.hpp"
 
 namespace polydem::app {
 

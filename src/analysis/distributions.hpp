@@ -22,8 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "app/contact_module.hpp"
-#include "app/simulation.hpp"
+#include "run/contact_module.hpp"
+#include "run/simulation.hpp"
 
 namespace polydem::app {
 

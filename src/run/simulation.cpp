@@ -1,4 +1,4 @@
-#include "app/simulation.hpp"
+#include "run/simulation.hpp"
 
 namespace polydem::app {
 

@@ -1,4 +1,4 @@
-#include "app/stress_servo_module.hpp"
+#include "protocol/stress_servo_module.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
-#include "app/contact_module.hpp"
+#include "run/contact_module.hpp"
 
-#include "app/rank_reduce.hpp"
+#include "run/rank_reduce.hpp"
 
 #include <cstdio>
 #include <limits>

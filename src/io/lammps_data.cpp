@@ -1,4 +1,4 @@
-#include "app/lammps_data.hpp"
+#include "io/lammps_data.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "app/atomic_file.hpp"
+#include "io/atomic_file.hpp"
 
 namespace polydem::app {
 

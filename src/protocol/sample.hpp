@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "app/config.hpp"
 #include "core/box.hpp"
 #include "core/particles.hpp"
+#include "protocol/sample_config.hpp"
 
 namespace polydem::app {
 

@@ -40,8 +40,8 @@
 #include <string>
 #include <vector>
 
-#include "app/contact_module.hpp"
-#include "app/simulation.hpp"
+#include "run/contact_module.hpp"
+#include "run/simulation.hpp"
 #include "physics/contact_forces.hpp"
 
 namespace polydem::app {

@@ -1,6 +1,6 @@
-#include "app/thermo.hpp"
+#include "analysis/thermo.hpp"
 
-#include "app/rank_reduce.hpp"
+#include "run/rank_reduce.hpp"
 
 #include <unistd.h>
 

@@ -1,12 +1,12 @@
-#include "app/distributions.hpp"
+#include "analysis/distributions.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 
-#include "app/atomic_file.hpp"
-#include "app/time_series_file.hpp"
+#include "io/atomic_file.hpp"
+#include "io/time_series_file.hpp"
 #include "physics/contact_statistics.hpp"
 
 namespace polydem::app {

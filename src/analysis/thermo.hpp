@@ -1,7 +1,8 @@
 #pragma once
-#include <mpi.h>
 //! Thermo output: a line to the terminal and a row of thermo.csv every N steps, plus a progress
 //! line with elapsed time and ETA when stdout is a terminal.
+#include <mpi.h>
+
 #include <chrono>
 #include <fstream>
 #include <functional>
@@ -9,8 +10,8 @@
 #include <vector>
 #include <string>
 
-#include "app/simulation.hpp"
-#include "app/time_series_file.hpp"
+#include "run/simulation.hpp"
+#include "io/time_series_file.hpp"
 
 namespace polydem::app {
 
