@@ -91,6 +91,9 @@ add_library(polydem_lib
   src/io/hdf5_io.cpp
   src/io/hdf5_snapshot.cpp
   src/io/checkpoint.cpp
+  src/io/checkpoint_writer.cpp
+  src/io/checkpoint_restore.cpp
+  src/io/checkpoint_distribute.cpp
   src/io/time_series_file.cpp
   src/analysis/thermo.cpp
   src/analysis/diagnostics.cpp

@@ -19,6 +19,8 @@
 
 #include "packing_fixture.hpp"
 #include "io/checkpoint.hpp"
+#include "io/checkpoint_restore.hpp"
+#include "io/checkpoint_writer.hpp"
 #include "protocol/sample.hpp"
 #include "app/signals.hpp"
 #include "contact_test_rig.hpp"

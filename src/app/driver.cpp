@@ -6,7 +6,9 @@
 #include <optional>
 #include <stdexcept>
 
-#include "io/checkpoint.hpp"
+#include "io/checkpoint_distribute.hpp"
+#include "io/checkpoint_restore.hpp"
+#include "io/checkpoint_writer.hpp"
 #include "run/rank_reduce.hpp"
 #include "comm/distribute.hpp"
 #include "run/contact_module.hpp"

@@ -3,22 +3,14 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <map>
-#include <regex>
 #include <stdexcept>
 
-#include "io/atomic_file.hpp"
 #include "io/hdf5_io.hpp"
-#include "run/rank_reduce.hpp"
-#include "comm/distribute.hpp"
 
 namespace polydem::app {
 
 namespace {
 
-namespace fs = std::filesystem;
 using IndexView = Kokkos::View<int*, MemSpace>;
 
 //! FNV-1a over the bytes of every array, in a fixed order: a file whose data were damaged
@@ -115,14 +107,10 @@ struct HostArrays {
   }
 };
 
-const std::regex& checkpoint_pattern() {
-  static const std::regex pattern(R"(checkpoint_(\d+)\.h5)");
-  return pattern;
-}
+}  // namespace
 
-//! The history of `contacts` as records by global id (host), for a checkpoint.
-void host_records(const SimulationState& state, const ContactModule& contacts, std::vector<GlobalId>& carrier,
-                  std::vector<GlobalId>& partner, std::vector<double>& value) {
+void capture_history_records(const SimulationState& state, const ContactModule& contacts, std::vector<GlobalId>& carrier,
+                             std::vector<GlobalId>& partner, std::vector<double>& value) {
   const PairRecords r = contacts.forces().history_records(state.particles);
   const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), state.particles.id);
   const auto c = Kokkos::create_mirror_view_and_copy(HostSpace(), r.carrier);
@@ -134,25 +122,6 @@ void host_records(const SimulationState& state, const ContactModule& contacts, s
     for (int d = 0; d < 3; ++d) value.push_back(v(k, d));
   }
 }
-
-template <class T>
-std::vector<T> gather_vector(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
-  int rank = 0, ranks = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &ranks);
-  int count = static_cast<int>(mine.size());
-  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  std::vector<T> all;
-  if (rank == 0) {
-    for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
-    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
-  }
-  MPI_Gatherv(mine.data(), count, type, all.data(), counts.data(), displs.data(), type, 0, comm);
-  return all;
-}
-
-}  // namespace
 
 Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule& contacts, CheckpointExtras extras) {
   Checkpoint c;
@@ -168,7 +137,7 @@ Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule&
   c.ranks = 1;
   c.rank_counts = {static_cast<std::int64_t>(state.particles.size())};
   c.rank_levels = {c.neighbor_levels};
-  host_records(state, contacts, c.record_carrier, c.record_partner, c.record_value);
+  capture_history_records(state, contacts, c.record_carrier, c.record_partner, c.record_value);
   return c;
 }
 
@@ -425,289 +394,6 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     fail(what);  // an HDF5-level message: prefix the checkpoint it concerns
   }
   throw std::logic_error("unreachable");
-}
-
-void restore_contacts(const Checkpoint& c, ContactModule& contacts) {
-  const ContactSettings& s = contacts.settings();
-  const auto refuse = [&](const std::string& what) {
-    throw std::runtime_error("restart: " + what + " (the neighbor lists would differ from the checkpointed run's)");
-  };
-  if (s.method != c.neighbor_method)
-    refuse("the contact module searches with '" + s.method + "', the checkpoint with '" + c.neighbor_method + "'");
-  if (s.skin != c.skin)
-    refuse("the contact module's skin is " + std::to_string(s.skin) + " m, the checkpoint's " +
-           std::to_string(c.skin) + " m");
-  contacts.set_friction(c.friction);
-  if (!c.has_list()) {
-    // Records by id -> carriers' indices in this rank's particles.
-    const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), c.state.particles.id);
-    std::map<GlobalId, int> index;
-    for (int i = 0; i < c.state.particles.size(); ++i) index[ids(i)] = i;
-    std::vector<std::size_t> mine;
-    for (std::size_t k = 0; k < c.record_carrier.size(); ++k)
-      if (index.count(c.record_carrier[k])) mine.push_back(k);
-    PairRecords records(static_cast<int>(mine.size()));
-    auto carrier = Kokkos::create_mirror_view(records.carrier);
-    auto partner = Kokkos::create_mirror_view(records.partner);
-    auto value = Kokkos::create_mirror_view(records.value);
-    for (std::size_t m = 0; m < mine.size(); ++m) {
-      carrier(m) = index.at(c.record_carrier[mine[m]]);
-      partner(m) = c.record_partner[mine[m]];
-      for (int d = 0; d < 3; ++d) value(m, d) = c.record_value[3 * mine[m] + static_cast<std::size_t>(d)];
-    }
-    Kokkos::deep_copy(records.carrier, carrier);
-    Kokkos::deep_copy(records.partner, partner);
-    Kokkos::deep_copy(records.value, value);
-    contacts.restore_records(records);
-    return;
-  }
-  if (s.method == "multi" && s.levels != c.neighbor_levels)
-    refuse("make the contact module with levels = " + std::to_string(c.neighbor_levels) +
-           " (the count the checkpointed run used), not " + std::to_string(s.levels));
-  contacts.restore(c.list, c.tangential_history, c.rebuild);
-}
-
-namespace {
-void broadcast_string(std::string& s, MPI_Comm comm) {
-  int n = static_cast<int>(s.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, comm);
-  s.resize(static_cast<std::size_t>(n));
-  MPI_Bcast(s.data(), n, MPI_CHAR, 0, comm);
-}
-template <class T>
-void broadcast_vector(std::vector<T>& v, MPI_Datatype type, MPI_Comm comm) {
-  long long n = static_cast<long long>(v.size());
-  MPI_Bcast(&n, 1, MPI_LONG_LONG, 0, comm);
-  v.resize(static_cast<std::size_t>(n));
-  MPI_Bcast(v.data(), static_cast<int>(n), type, 0, comm);
-}
-}  // namespace
-
-Checkpoint distribute_checkpoint(const Checkpoint* on_root, const comm::Decomposition& dec) {
-  MPI_Comm comm = dec.comm();
-  const bool root = dec.rank() == 0;
-  Checkpoint c;
-  HostParticles all;
-  if (root) {
-    c.state.box = on_root->state.box;
-    c.state.step = on_root->state.step;
-    c.state.time = on_root->state.time;
-    c.state.timestep = on_root->state.timestep;
-    c.friction = on_root->friction;
-    c.neighbor_method = on_root->neighbor_method;
-    c.neighbor_levels = on_root->neighbor_levels;
-    c.skin = on_root->skin;
-    c.extras = on_root->extras;
-    c.ranks = on_root->ranks;
-    c.grid = on_root->grid;
-    c.rank_counts = on_root->rank_counts;
-    c.rank_levels = on_root->rank_levels;
-    all = on_root->state.particles.copy_to_host();
-  }
-  MPI_Bcast(&c.state.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, comm);
-  long long step = c.state.step;
-  MPI_Bcast(&step, 1, MPI_LONG_LONG, 0, comm);
-  c.state.step = step;
-  double scalars[4] = {c.state.time, c.state.timestep, c.friction, c.skin};
-  MPI_Bcast(scalars, 4, MPI_DOUBLE, 0, comm);
-  c.state.time = scalars[0];
-  c.state.timestep = scalars[1];
-  c.friction = scalars[2];
-  c.skin = scalars[3];
-  MPI_Bcast(&c.ranks, 1, MPI_INT, 0, comm);
-  MPI_Bcast(c.grid.data(), 3, MPI_INT, 0, comm);
-  broadcast_string(c.neighbor_method, comm);
-  broadcast_vector(c.rank_counts, MPI_LONG_LONG, comm);
-  broadcast_vector(c.rank_levels, MPI_INT, comm);
-  {
-    std::vector<std::string> keys;
-    std::vector<double> values;
-    std::vector<std::string> string_keys, string_values;
-    for (const auto& [k, v] : c.extras.numbers) {
-      keys.push_back(k);
-      values.push_back(v);
-    }
-    for (const auto& [k, v] : c.extras.strings) {
-      string_keys.push_back(k);
-      string_values.push_back(v);
-    }
-    std::string joined;
-    for (const auto* list : {&keys, &string_keys, &string_values})
-      for (const auto& s : *list) joined += s + '\n';
-    broadcast_string(joined, comm);
-    broadcast_vector(values, MPI_DOUBLE, comm);
-    int sizes[3] = {static_cast<int>(keys.size()), static_cast<int>(string_keys.size()),
-                    static_cast<int>(string_values.size())};
-    MPI_Bcast(sizes, 3, MPI_INT, 0, comm);
-    std::vector<std::string> words;
-    std::size_t start = 0;
-    for (std::size_t k = 0; k < joined.size(); ++k)
-      if (joined[k] == '\n') {
-        words.push_back(joined.substr(start, k - start));
-        start = k + 1;
-      }
-    c.extras = CheckpointExtras{};
-    for (int k = 0; k < sizes[0]; ++k) c.extras.numbers[words[static_cast<std::size_t>(k)]] = values[static_cast<std::size_t>(k)];
-    for (int k = 0; k < sizes[1]; ++k)
-      c.extras.strings[words[static_cast<std::size_t>(sizes[0] + k)]] = words[static_cast<std::size_t>(sizes[0] + sizes[1] + k)];
-  }
-  // The writer's rank count keeps each rank's run of particles in its order (bitwise continuation);
-  // any other count deals them out by position.
-  const bool same_ranks = c.ranks == dec.ranks() && c.grid == dec.grid();
-  c.neighbor_levels = same_ranks ? c.rank_levels[static_cast<std::size_t>(dec.rank())] : c.rank_levels[0];
-  std::vector<int> destination;
-  std::map<GlobalId, int> destination_of;
-  if (root) {
-    std::size_t i = 0;
-    for (std::size_t r = 0; r < c.rank_counts.size(); ++r)
-      for (std::int64_t k = 0; k < c.rank_counts[r]; ++k, ++i)
-        destination.push_back(same_ranks ? static_cast<int>(r) : dec.owner_of(c.state.box, all.position[i]));
-    for (std::size_t j = 0; j < all.size(); ++j) destination_of[all.id[j]] = destination[j];
-  }
-  c.state.particles.copy_from_host(comm::scatter_particles_to(all, destination, comm));
-  // Records follow their carriers: packed (carrier, partner, value) per destination rank.
-  {
-    std::vector<int> counts(static_cast<std::size_t>(dec.ranks()), 0), displs(counts.size(), 0);
-    std::vector<double> send;
-    if (root) {
-      std::vector<std::vector<std::size_t>> by_rank(counts.size());
-      for (std::size_t k = 0; k < on_root->record_carrier.size(); ++k)
-        by_rank[static_cast<std::size_t>(destination_of.at(on_root->record_carrier[k]))].push_back(k);
-      for (std::size_t r = 0; r < by_rank.size(); ++r) {
-        displs[r] = static_cast<int>(send.size());
-        for (std::size_t k : by_rank[r]) {
-          send.push_back(static_cast<double>(on_root->record_carrier[k]));
-          send.push_back(static_cast<double>(on_root->record_partner[k]));
-          for (int d = 0; d < 3; ++d) send.push_back(on_root->record_value[3 * k + static_cast<std::size_t>(d)]);
-        }
-        counts[r] = static_cast<int>(send.size()) - displs[r];
-      }
-    }
-    int mine = 0;
-    MPI_Scatter(counts.data(), 1, MPI_INT, &mine, 1, MPI_INT, 0, comm);
-    std::vector<double> receive(static_cast<std::size_t>(mine));
-    MPI_Scatterv(send.data(), counts.data(), displs.data(), MPI_DOUBLE, receive.data(), mine, MPI_DOUBLE, 0, comm);
-    for (std::size_t k = 0; k + 5 <= receive.size(); k += 5) {
-      c.record_carrier.push_back(static_cast<GlobalId>(receive[k]));
-      c.record_partner.push_back(static_cast<GlobalId>(receive[k + 1]));
-      for (int d = 0; d < 3; ++d) c.record_value.push_back(receive[k + 2 + static_cast<std::size_t>(d)]);
-    }
-  }
-  c.list = neighbor::NeighborList{};  // rebuilt from the records
-  return c;
-}
-
-CheckpointWriter::CheckpointWriter(std::string directory, int keep, MPI_Comm comm)
-    : directory_(std::move(directory)), keep_(keep), comm_(comm) {
-  if (keep_ < 1) throw std::invalid_argument("CheckpointWriter: keep at least one checkpoint");
-  int rank = 0;
-  MPI_Comm_rank(comm_, &rank);
-  if (rank == 0) fs::create_directories(directory_);
-}
-
-std::string CheckpointWriter::file_name(std::int64_t step) {
-  char name[64];
-  std::snprintf(name, sizeof name, "checkpoint_%010lld.h5", static_cast<long long>(step));
-  return name;
-}
-
-std::string CheckpointWriter::write(const SimulationState& state, const ContactModule& contacts,
-                                    const CheckpointExtras& extras) {
-  const std::string name = file_name(state.step);
-  const std::string path = directory_ + "/" + name;
-  const int ranks = ranks_of(comm_);
-  int rank = 0;
-  MPI_Comm_rank(comm_, &rank);
-  if (ranks == 1) {
-    write_checkpoint_file(path, capture_checkpoint(state, contacts, extras));
-  } else {
-    // Everything to rank 0, rank by rank in each rank's particle order; the records by id.
-    Checkpoint c;
-    c.state.box = state.box;
-    c.state.step = state.step;
-    c.state.time = state.time;
-    c.state.timestep = state.timestep;
-    c.friction = contacts.forces().params().friction;
-    c.neighbor_method = contacts.settings().method;
-    c.neighbor_levels = contacts.levels_in_use();
-    c.skin = contacts.settings().skin;
-    c.extras = extras;
-    c.ranks = ranks;
-    if (contacts.exchange()) c.grid = contacts.exchange()->decomposition().grid();
-    std::vector<GlobalId> carrier, partner;
-    std::vector<double> value;
-    host_records(state, contacts, carrier, partner, value);
-    c.record_carrier = gather_vector(carrier, MPI_INT64_T, comm_);
-    c.record_partner = gather_vector(partner, MPI_INT64_T, comm_);
-    c.record_value = gather_vector(value, MPI_DOUBLE, comm_);
-    const std::vector<std::int64_t> count{static_cast<std::int64_t>(state.particles.size())};
-    c.rank_counts = gather_vector(count, MPI_INT64_T, comm_);
-    c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
-    const HostParticles all = comm::gather_particles(state.particles, comm_, false);
-    int failed = 0;
-    std::string why;
-    if (rank == 0) {
-      try {
-        c.state.particles.copy_from_host(all);
-        c.list.offsets = IndexView("neighbor::offsets", 1);
-        c.list.neighbors = IndexView("neighbor::neighbors", 0);
-        write_checkpoint_file(path, c);
-      } catch (const std::exception& e) {
-        failed = 1;
-        why = e.what();
-      }
-    }
-    MPI_Bcast(&failed, 1, MPI_INT, 0, comm_);
-    if (failed) throw std::runtime_error(rank == 0 ? why : "checkpoint '" + path + "': the write on rank 0 failed");
-  }
-  if (rank == 0) {
-  {
-    AtomicFile latest(directory_ + "/latest");
-    latest.stream() << name << "\n";
-    latest.commit();
-  }
-  // Oldest first; everything but the newest keep_ goes, and so do temporary files that a killed
-  // write left behind (never the one named by `latest`, which is complete).
-  std::vector<std::pair<std::int64_t, fs::path>> found;
-  for (const auto& entry : fs::directory_iterator(directory_)) {
-    const std::string file = entry.path().filename().string();
-    std::smatch m;
-    if (std::regex_match(file, m, checkpoint_pattern())) {
-      found.emplace_back(std::stoll(m[1].str()), entry.path());
-    } else if (file.rfind("checkpoint_", 0) == 0 && file.find(".h5.tmp.") != std::string::npos) {
-      std::error_code ignored;
-      fs::remove(entry.path(), ignored);
-    }
-  }
-  std::sort(found.begin(), found.end());
-  for (std::size_t k = 0; k + static_cast<std::size_t>(keep_) < found.size(); ++k)
-    if (found[k].second.filename() != name) fs::remove(found[k].second);
-  }
-  if (ranks > 1) MPI_Barrier(comm_);  // the file and `latest` exist before any rank goes on
-  return path;
-}
-
-CheckpointOutput::CheckpointOutput(std::shared_ptr<CheckpointWriter> writer, std::int64_t interval_steps,
-                                   std::shared_ptr<ContactModule> contacts, ExtrasSource extras)
-    : writer_(std::move(writer)), interval_(interval_steps), contacts_(std::move(contacts)),
-      extras_(std::move(extras)) {
-  if (interval_ <= 0) throw std::invalid_argument("CheckpointOutput: the interval must be at least one step");
-}
-
-void CheckpointOutput::end_of_step(SimulationState& state) {
-  if (state.step % interval_ != 0) return;
-  writer_->write(state, *contacts_, extras_ ? extras_(state) : CheckpointExtras{});
-  // Several ranks: no list in the file, so a restart rebuilds; the run does so too, here.
-  if (ranks_of(state.comm) > 1) contacts_->request_rebuild();
-}
-
-std::string latest_checkpoint(const std::string& directory) {
-  const std::string pointer = directory + "/latest";
-  std::ifstream in(pointer);
-  std::string name;
-  if (!(in >> name) || name.empty())
-    throw std::runtime_error("no checkpoint in '" + directory + "' ('" + pointer + "' is missing or empty)");
-  return directory + "/" + name;
 }
 
 }  // namespace polydem::app

@@ -1,0 +1,158 @@
+#include "io/checkpoint_writer.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <stdexcept>
+
+#include "comm/distribute.hpp"
+#include "io/atomic_file.hpp"
+#include "run/rank_reduce.hpp"
+
+namespace polydem::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+using IndexView = Kokkos::View<int*, MemSpace>;
+
+const std::regex& checkpoint_pattern() {
+  static const std::regex pattern(R"(checkpoint_(\d+)\.h5)");
+  return pattern;
+}
+
+template <class T>
+std::vector<T> gather_vector(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
+  int count = static_cast<int>(mine.size());
+  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+  std::vector<T> all;
+  if (rank == 0) {
+    for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
+    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
+  }
+  MPI_Gatherv(mine.data(), count, type, all.data(), counts.data(), displs.data(), type, 0, comm);
+  return all;
+}
+
+}  // namespace
+
+CheckpointWriter::CheckpointWriter(std::string directory, int keep, MPI_Comm comm)
+    : directory_(std::move(directory)), keep_(keep), comm_(comm) {
+  if (keep_ < 1) throw std::invalid_argument("CheckpointWriter: keep at least one checkpoint");
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  if (rank == 0) fs::create_directories(directory_);
+}
+
+std::string CheckpointWriter::file_name(std::int64_t step) {
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint_%010lld.h5", static_cast<long long>(step));
+  return name;
+}
+
+std::string CheckpointWriter::write(const SimulationState& state, const ContactModule& contacts,
+                                    const CheckpointExtras& extras) {
+  const std::string name = file_name(state.step);
+  const std::string path = directory_ + "/" + name;
+  const int ranks = ranks_of(comm_);
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  if (ranks == 1) {
+    write_checkpoint_file(path, capture_checkpoint(state, contacts, extras));
+  } else {
+    // Everything to rank 0, rank by rank in each rank's particle order; the records by id.
+    Checkpoint c;
+    c.state.box = state.box;
+    c.state.step = state.step;
+    c.state.time = state.time;
+    c.state.timestep = state.timestep;
+    c.friction = contacts.forces().params().friction;
+    c.neighbor_method = contacts.settings().method;
+    c.neighbor_levels = contacts.levels_in_use();
+    c.skin = contacts.settings().skin;
+    c.extras = extras;
+    c.ranks = ranks;
+    if (contacts.exchange()) c.grid = contacts.exchange()->decomposition().grid();
+    std::vector<GlobalId> carrier, partner;
+    std::vector<double> value;
+    capture_history_records(state, contacts, carrier, partner, value);
+    c.record_carrier = gather_vector(carrier, MPI_INT64_T, comm_);
+    c.record_partner = gather_vector(partner, MPI_INT64_T, comm_);
+    c.record_value = gather_vector(value, MPI_DOUBLE, comm_);
+    const std::vector<std::int64_t> count{static_cast<std::int64_t>(state.particles.size())};
+    c.rank_counts = gather_vector(count, MPI_INT64_T, comm_);
+    c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
+    const HostParticles all = comm::gather_particles(state.particles, comm_, false);
+    int failed = 0;
+    std::string why;
+    if (rank == 0) {
+      try {
+        c.state.particles.copy_from_host(all);
+        c.list.offsets = IndexView("neighbor::offsets", 1);
+        c.list.neighbors = IndexView("neighbor::neighbors", 0);
+        write_checkpoint_file(path, c);
+      } catch (const std::exception& e) {
+        failed = 1;
+        why = e.what();
+      }
+    }
+    MPI_Bcast(&failed, 1, MPI_INT, 0, comm_);
+    if (failed) throw std::runtime_error(rank == 0 ? why : "checkpoint '" + path + "': the write on rank 0 failed");
+  }
+  if (rank == 0) {
+  {
+    AtomicFile latest(directory_ + "/latest");
+    latest.stream() << name << "\n";
+    latest.commit();
+  }
+  // Oldest first; everything but the newest keep_ goes, and so do temporary files that a killed
+  // write left behind (never the one named by `latest`, which is complete).
+  std::vector<std::pair<std::int64_t, fs::path>> found;
+  for (const auto& entry : fs::directory_iterator(directory_)) {
+    const std::string file = entry.path().filename().string();
+    std::smatch m;
+    if (std::regex_match(file, m, checkpoint_pattern())) {
+      found.emplace_back(std::stoll(m[1].str()), entry.path());
+    } else if (file.rfind("checkpoint_", 0) == 0 && file.find(".h5.tmp.") != std::string::npos) {
+      std::error_code ignored;
+      fs::remove(entry.path(), ignored);
+    }
+  }
+  std::sort(found.begin(), found.end());
+  for (std::size_t k = 0; k + static_cast<std::size_t>(keep_) < found.size(); ++k)
+    if (found[k].second.filename() != name) fs::remove(found[k].second);
+  }
+  if (ranks > 1) MPI_Barrier(comm_);  // the file and `latest` exist before any rank goes on
+  return path;
+}
+
+CheckpointOutput::CheckpointOutput(std::shared_ptr<CheckpointWriter> writer, std::int64_t interval_steps,
+                                   std::shared_ptr<ContactModule> contacts, ExtrasSource extras)
+    : writer_(std::move(writer)), interval_(interval_steps), contacts_(std::move(contacts)),
+      extras_(std::move(extras)) {
+  if (interval_ <= 0) throw std::invalid_argument("CheckpointOutput: the interval must be at least one step");
+}
+
+void CheckpointOutput::end_of_step(SimulationState& state) {
+  if (state.step % interval_ != 0) return;
+  writer_->write(state, *contacts_, extras_ ? extras_(state) : CheckpointExtras{});
+  // Several ranks: no list in the file, so a restart rebuilds; the run does so too, here.
+  if (ranks_of(state.comm) > 1) contacts_->request_rebuild();
+}
+
+std::string latest_checkpoint(const std::string& directory) {
+  const std::string pointer = directory + "/latest";
+  std::ifstream in(pointer);
+  std::string name;
+  if (!(in >> name) || name.empty())
+    throw std::runtime_error("no checkpoint in '" + directory + "' ('" + pointer + "' is missing or empty)");
+  return directory + "/" + name;
+}
+
+}  // namespace polydem::app
