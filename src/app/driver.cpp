@@ -6,29 +6,35 @@
 #include <optional>
 #include <stdexcept>
 
+#include "analysis/diagnostics.hpp"
+#include "analysis/distributions.hpp"
+#include "analysis/thermo.hpp"
+#include "app/signals.hpp"
+#include "comm/distribute.hpp"
+#include "core/fenced_clock.hpp"
 #include "io/checkpoint_distribute.hpp"
 #include "io/checkpoint_restore.hpp"
 #include "io/checkpoint_writer.hpp"
-#include "run/rank_reduce.hpp"
-#include "comm/distribute.hpp"
-#include "run/contact_module.hpp"
-#include "analysis/distributions.hpp"
-#include "io/hdf5_snapshot.hpp"
-#include "io/time_series_file.hpp"
-#include "core/fenced_clock.hpp"
-#include "app/signals.hpp"
-#include "analysis/diagnostics.hpp"
 #include "io/dump_output.hpp"
+#include "io/hdf5_snapshot.hpp"
+#include "io/lammps_data.hpp"
+#include "io/time_series_file.hpp"
+#include "physics/hertz_mindlin.hpp"
+#include "protocol/sample.hpp"
 #include "protocol/stress_servo_module.hpp"
 #include "protocol/triaxial_module.hpp"
-#include "io/lammps_data.hpp"
-#include "protocol/sample.hpp"
+#include "run/contact_module.hpp"
+#include "run/rank_reduce.hpp"
 #include "run/simulation.hpp"
-#include "analysis/thermo.hpp"
-#include "physics/hertz_mindlin.hpp"
 
 namespace polydem::app {
 
+// A run in five phases, each a function below, in the order run_simulation() calls them:
+// 1. check the deck, the sample or checkpoint and the decomposition (before any output);
+// 2. prepare the state: output directory, initial.data, the particles dealt to the ranks;
+// 3. assemble what outlives a stage: the contact module (a checkpoint's contacts restored), writers;
+// 4. run each stage: its loading module and outputs, the loop, its report;
+// 5. finish: final.data, or the state at a safety stop.
 namespace {
 
 //! The time split of a stage, LAMMPS style: each phase's largest time over the ranks, with the
@@ -50,6 +56,18 @@ void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes
               100 * phases[0] / seconds, 100 * phases[1] / seconds, 100 * phases[2] / seconds, 100 * other / seconds);
 }
 
+// --- 1. Check ------------------------------------------------------------------------------------
+
+//! The deck's settings that depend on the rank count (the same check on every rank).
+void check_deck_for_ranks(const RunConfig& config, int ranks) {
+  if (ranks > 1) {
+    const std::string on = " on " + std::to_string(ranks) + " ranks";
+    if (config.output.dump_interval > 0)
+      throw std::invalid_argument("[output] dump = " + std::to_string(config.output.dump_interval) +
+                                  ": text dumps are written by one-rank runs only; use [output] snapshot (parallel "
+                                  "HDF5) to run" + on);
+  }
+}
 
 struct InitialState {
   PeriodicBox box;
@@ -89,96 +107,113 @@ double choose_timestep(const RunConfig& config, const HostParticles& p) {
   return *config.timestep;
 }
 
-
-}  // namespace
-
-RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
-  // Everything that can fail on bad input or a bad checkpoint fails here, before any output.
-  // On several ranks the same checks run on every rank (no rank waits for one that failed).
-  const int ranks = ranks_of(MPI_COMM_WORLD);
-  int rank = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  if (ranks > 1) {
-    const std::string on = " on " + std::to_string(ranks) + " ranks";
-    if (config.output.dump_interval > 0)
-      throw std::invalid_argument("[output] dump = " + std::to_string(config.output.dump_interval) +
-                                  ": text dumps are written by one-rank runs only; use [output] snapshot (parallel "
-                                  "HDF5) to run" + on);
-  }
+//! Where the run begins on this rank: a checkpoint (a restart; on several ranks this rank's part)
+//! or a fresh sample. `initial.particles`: every particle of the sample or checkpoint on rank 0,
+//! none elsewhere until prepare_output(); `initial.box` and `timestep` on every rank.
+struct RunStart {
   std::optional<Checkpoint> checkpoint;
   InitialState initial;
-  double dt = 0.0;
-  if (!restart.empty()) {
-    // Rank 0 reads the file; on several ranks it deals the state out (distribute_checkpoint).
-    // A failure to read is reported on every rank, so that none waits for the others.
-    const std::string path = std::filesystem::is_directory(restart) ? latest_checkpoint(restart) : restart;
-    std::string why;
-    if (rank == 0) {
-      try {
-        checkpoint = load_checkpoint(path);
-      } catch (const std::exception& e) {
-        why = e.what();
-      }
-    }
-    int failed = rank == 0 && !checkpoint ? 1 : 0;
-    MPI_Bcast(&failed, 1, MPI_INT, 0, MPI_COMM_WORLD);
-    if (failed) throw std::runtime_error(rank == 0 ? why : "restart: rank 0 could not read " + path);
-    if (rank == 0) initial.particles = checkpoint->state.particles.copy_to_host();
-    if (ranks > 1) {
-      // Every rank learns the box first (the automatic grid depends on it).
-      PeriodicBox box = rank == 0 ? checkpoint->state.box : PeriodicBox{};
-      MPI_Bcast(&box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
-      const comm::Decomposition d(MPI_COMM_WORLD, config.domain.grid, box);
-      const Checkpoint* root_copy = rank == 0 ? &*checkpoint : nullptr;
-      Checkpoint part = distribute_checkpoint(root_copy, d);
-      checkpoint = std::move(part);
-    }
-    initial.box = checkpoint->state.box;
-    dt = checkpoint->state.timestep;
-    std::printf("restart from %s at step %lld (dt = %.6e s), written on %d rank(s)%s\n", path.c_str(),
-                static_cast<long long>(checkpoint->state.step), dt, checkpoint->ranks,
-                checkpoint->has_list() ? "" : ": lists rebuilt from the pair records");
-  } else {
-    // The sample is made (or read) on rank 0 only and dealt out below.
-    if (rank == 0) initial = make_initial_state(config);
-    long long count = static_cast<long long>(initial.particles.size());
-    MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
-    if (count == 0) throw std::runtime_error("the sample has no particles");
-    if (rank == 0) dt = choose_timestep(config, initial.particles);
-    MPI_Bcast(&dt, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
-    MPI_Bcast(&initial.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
-  }
-  const comm::Decomposition decomposition(MPI_COMM_WORLD, config.domain.grid, initial.box);
-  SizeStatistics sizes;
-  if (rank == 0) sizes = size_statistics(initial.particles);
-  MPI_Bcast(&sizes, static_cast<int>(sizeof(SizeStatistics) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  double timestep = 0.0;
+};
 
-  // Inputs are valid and the sample exists: only now touch the output directory.
+//! A restart: rank 0 reads the file; on several ranks it deals the state out (distribute_checkpoint).
+//! A failure to read is reported on every rank, so that none waits for the others.
+RunStart read_restart(const RunConfig& config, const std::string& restart, int rank, int ranks) {
+  RunStart start;
+  std::optional<Checkpoint>& checkpoint = start.checkpoint;
+  const std::string path = std::filesystem::is_directory(restart) ? latest_checkpoint(restart) : restart;
+  std::string why;
+  if (rank == 0) {
+    try {
+      checkpoint = load_checkpoint(path);
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+  }
+  int failed = rank == 0 && !checkpoint ? 1 : 0;
+  MPI_Bcast(&failed, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  if (failed) throw std::runtime_error(rank == 0 ? why : "restart: rank 0 could not read " + path);
+  if (rank == 0) start.initial.particles = checkpoint->state.particles.copy_to_host();
+  if (ranks > 1) {
+    // Every rank learns the box first (the automatic grid depends on it).
+    PeriodicBox box = rank == 0 ? checkpoint->state.box : PeriodicBox{};
+    MPI_Bcast(&box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    const comm::Decomposition d(MPI_COMM_WORLD, config.domain.grid, box);
+    const Checkpoint* root_copy = rank == 0 ? &*checkpoint : nullptr;
+    Checkpoint part = distribute_checkpoint(root_copy, d);
+    checkpoint = std::move(part);
+  }
+  start.initial.box = checkpoint->state.box;
+  start.timestep = checkpoint->state.timestep;
+  std::printf("restart from %s at step %lld (dt = %.6e s), written on %d rank(s)%s\n", path.c_str(),
+              static_cast<long long>(checkpoint->state.step), start.timestep, checkpoint->ranks,
+              checkpoint->has_list() ? "" : ": lists rebuilt from the pair records");
+  return start;
+}
+
+//! A fresh run: the sample is made (or read) on rank 0 only, and dealt out in prepare_output().
+RunStart make_sample(const RunConfig& config, int rank) {
+  RunStart start;
+  if (rank == 0) start.initial = make_initial_state(config);
+  long long count = static_cast<long long>(start.initial.particles.size());
+  MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
+  if (count == 0) throw std::runtime_error("the sample has no particles");
+  if (rank == 0) start.timestep = choose_timestep(config, start.initial.particles);
+  MPI_Bcast(&start.timestep, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  MPI_Bcast(&start.initial.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0,
+            MPI_COMM_WORLD);
+  return start;
+}
+
+//! The sizes of the whole sample (`on_root`: rank 0's particles), on every rank.
+SizeStatistics sample_sizes(const HostParticles& on_root, int rank) {
+  SizeStatistics sizes;
+  if (rank == 0) sizes = size_statistics(on_root);
+  MPI_Bcast(&sizes, static_cast<int>(sizeof(SizeStatistics) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  return sizes;
+}
+
+// --- 2. Prepare the state ------------------------------------------------------------------------
+
+//! Inputs are valid and the sample exists: only now is the output directory touched. Writes
+//! initial.data for a fresh run and deals a fresh sample out to the ranks. Returns the directory.
+std::filesystem::path prepare_output(const RunConfig& config, RunStart& start, const comm::Decomposition& decomposition,
+                                     int rank, int ranks) {
   const std::filesystem::path out_dir(config.output.directory);
   std::filesystem::create_directories(out_dir);
-  if (!checkpoint && rank == 0)
+  InitialState& initial = start.initial;
+  if (!start.checkpoint && rank == 0)
     write_lammps_data((out_dir / "initial.data").string(), initial.box, initial.particles,
                       "polydem initial configuration");
-  const std::size_t sample_size = initial.particles.size();
   if (ranks > 1) {
-    if (!checkpoint) initial.particles = comm::scatter_particles(initial.particles, initial.box, decomposition);
+    if (!start.checkpoint) initial.particles = comm::scatter_particles(initial.particles, initial.box, decomposition);
     std::printf("domain: %s over %d ranks\n", decomposition.describe().c_str(), ranks);
   }
+  return out_dir;
+}
 
+//! The run state on this rank: the checkpoint's, or this rank's part of the sample at step 0.
+Simulation make_simulation(const RunConfig& config, const RunStart& start) {
   IntegratorSettings integrator;
   integrator.gravity = Vec3{{config.gravity[0], config.gravity[1], config.gravity[2]}};
   SimulationState state;
-  if (checkpoint) {
-    state = checkpoint->state;
+  if (start.checkpoint) {
+    state = start.checkpoint->state;
   } else {
-    state.box = initial.box;
-    state.timestep = dt;
-    state.particles.copy_from_host(initial.particles);
+    state.box = start.initial.box;
+    state.timestep = start.timestep;
+    state.particles.copy_from_host(start.initial.particles);
   }
   state.comm = MPI_COMM_WORLD;
-  Simulation simulation(std::move(state), integrator);
+  return Simulation(std::move(state), integrator);
+}
 
-  const double d_min = sizes.d_min;
+// --- 3. Assemble what outlives a stage -----------------------------------------------------------
+
+//! The contact module of the deck; for a restart with the checkpoint's search (the lists must be
+//! rebuilt exactly as the interrupted run built them) and its contact state restored.
+std::shared_ptr<ContactModule> make_contacts(const RunConfig& config, double d_min, const Checkpoint* checkpoint,
+                                             const comm::Decomposition& decomposition) {
   ContactSettings contact;
   contact.method = config.neighbor.method;
   contact.levels = config.neighbor.levels;
@@ -188,7 +223,7 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   contact.max_overlap_ratio = config.max_overlap;
   contact.check_interval = config.check_interval;
   contact.halo = config.domain.halo == "single" ? comm::HaloMode::single : comm::HaloMode::multi;
-  if (checkpoint) {  // the lists must be rebuilt exactly as the interrupted run built them
+  if (checkpoint) {
     contact.method = checkpoint->neighbor_method;
     contact.skin = checkpoint->skin;
     if (contact.method == "multi" && contact.level_diameters.empty()) contact.levels = checkpoint->neighbor_levels;
@@ -203,237 +238,370 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   // One rank or many, the same path: with one rank the exchange sends nothing.
   contacts->set_exchange(std::make_shared<comm::GhostExchange>(decomposition, config.domain.gpu_aware));
   if (checkpoint) restore_contacts(*checkpoint, *contacts);
-  std::shared_ptr<DumpOutput> dump;
-  if (config.output.dump_interval > 0)
-    dump = std::make_shared<DumpOutput>(out_dir.string(), config.output.dump_interval, config.output.dump_fields,
-                                        [contacts](const SimulationState& s) {
-                                          return contacts->contact_counts(s);
-                                        });
+  return contacts;
+}
 
+void print_sample(std::size_t sample_size, const SizeStatistics& sizes) {
   std::printf("sample: %zu particles, d_min = %.6g m, d50 (by volume) = %.6g m, d_max = %.6g m, "
               "volume-weighted mean d = %.6g m\n",
               sample_size, sizes.d_min, sizes.d50, sizes.d_max, sizes.d_volume_mean);
-  const std::string thermo_csv = (out_dir / "thermo.csv").string();
-  // Time series and distributions: a fresh run replaces an earlier run's; a restart keeps the
-  // rows up to its checkpoint's step (what the interrupted run wrote after it is dropped).
-  std::shared_ptr<TimeSeriesFile> series;
+}
+
+//! The writers of the run, shared by its stages.
+struct RunOutputs {
+  std::filesystem::path directory;
+  std::string thermo_csv;
+  std::shared_ptr<DumpOutput> dump;           //!< [output] dump > 0 only
+  std::shared_ptr<TimeSeriesFile> series;     //!< rank 0 only
+  std::shared_ptr<SnapshotWriter> snapshots;  //!< [output] snapshot or snapshot_strain only
+  std::shared_ptr<CheckpointWriter> checkpoints;
+};
+
+//! Time series and distributions: a fresh run replaces an earlier run's; a restart keeps the rows
+//! up to its checkpoint's step (what the interrupted run wrote after it is dropped).
+RunOutputs open_outputs(const RunConfig& config, const std::filesystem::path& out_dir, const Checkpoint* checkpoint,
+                        const std::shared_ptr<ContactModule>& contacts, int rank) {
+  RunOutputs o;
+  o.directory = out_dir;
+  o.thermo_csv = (out_dir / "thermo.csv").string();
+  if (config.output.dump_interval > 0)
+    o.dump = std::make_shared<DumpOutput>(out_dir.string(), config.output.dump_interval, config.output.dump_fields,
+                                          [contacts](const SimulationState& s) { return contacts->contact_counts(s); });
   if (rank == 0) {
-    series = std::make_shared<TimeSeriesFile>((out_dir / "series.h5").string());
+    o.series = std::make_shared<TimeSeriesFile>((out_dir / "series.h5").string());
     if (!checkpoint) {
       for (const char* name : {"thermo.csv", "series.h5", "force_distribution.csv", "connectivity.csv"})
         std::filesystem::remove(out_dir / name);
     } else {
-      truncate_csv_after_step(thermo_csv, 0, checkpoint->state.step);
+      truncate_csv_after_step(o.thermo_csv, 0, checkpoint->state.step);
       for (const char* name : {"force_distribution.csv", "connectivity.csv"})
         truncate_csv_after_step((out_dir / name).string(), 1, checkpoint->state.step);
-      series->adopt_csv(thermo_csv);
+      o.series->adopt_csv(o.thermo_csv);
     }
   }
-  std::shared_ptr<SnapshotWriter> snapshots;
   if (config.output.snapshot_interval > 0 || config.output.snapshot_strain > 0.0)
-    snapshots = std::make_shared<SnapshotWriter>(out_dir.string(), MPI_COMM_WORLD,
-                                                 checkpoint ? SnapshotWriter::Series::continued
-                                                            : SnapshotWriter::Series::fresh);
-  auto checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints,
-                                                        MPI_COMM_WORLD);
-  install_stop_signal_handlers();
-  // A checkpoint written at the end of a stage starts the next one afresh (a series of runs
-  // branching from one prepared sample: same checkpoint, other settings for the later stages).
+    o.snapshots = std::make_shared<SnapshotWriter>(
+        out_dir.string(), MPI_COMM_WORLD, checkpoint ? SnapshotWriter::Series::continued : SnapshotWriter::Series::fresh);
+  o.checkpoints = std::make_shared<CheckpointWriter>(out_dir.string(), config.output.keep_checkpoints, MPI_COMM_WORLD);
+  return o;
+}
+
+// --- 4. Run each stage ---------------------------------------------------------------------------
+
+//! What drives the box in a stage: a servo (isotropic, equilibrate), the triaxial loading, or
+//! neither (run).
+struct Loading {
+  std::shared_ptr<IsotropicServo> servo;
+  std::shared_ptr<TriaxialLoading> triaxial;
+  //! The module whose state a checkpoint carries (null in a run stage).
+  std::shared_ptr<StepModule> module() const {
+    return triaxial ? std::static_pointer_cast<StepModule>(triaxial) : std::static_pointer_cast<StepModule>(servo);
+  }
+};
+
+//! The stage's loading, added to `simulation` (a run stage sets the box's strain rate instead).
+Loading add_loading(const RunConfig& config, const StageConfig& stage, const SizeStatistics& sizes,
+                    Simulation& simulation, const std::shared_ptr<ContactModule>& contacts) {
+  Loading loading;
+  if (stage.type == "triaxial") {
+    TriaxialSettings settings;
+    settings.lateral = stage.lateral;
+    settings.target_pressure = stage.pressure;
+    settings.lateral_stress = stage.lateral_stress;
+    settings.target_axial_strain = stage.axial_strain;
+    settings.wall_seconds = stage.wall_time;
+    settings.relaxation = stage.relaxation;
+    settings.density = config.material.density;
+    // ε̇1 from the inertial number with the chosen diameter; d̄ is measured now, over the
+    // particles with at least 2 contacts.
+    const StrainReference now{simulation.state().box.length, simulation.state().box.volume()};
+    const Diagnostics start = measure(simulation.state(), *contacts, sizes, now, config.material.density, false);
+    const double d = stage.diameter == "dmax" ? sizes.d_max : stage.diameter == "d50" ? sizes.d50 : start.diameter_bar;
+    settings.axial_strain_rate = stage.inertial_number * std::sqrt(stage.pressure / config.material.density) / d;
+    std::printf("  triaxial (%s): I_%s = %g, d = %.6g m, axial strain rate %.6g 1/s, to eps_1 = %g\n",
+                stage.lateral.c_str(), stage.diameter.c_str(), stage.inertial_number, d, settings.axial_strain_rate,
+                stage.axial_strain);
+    loading.triaxial = std::make_shared<TriaxialLoading>(settings, contacts);
+    simulation.add_module(loading.triaxial);
+  } else if (stage.type == "run") {
+    simulation.state().box.strain_rate = Vec3{{stage.strain_rate[0], stage.strain_rate[1], stage.strain_rate[2]}};
+  } else {  // isotropic, equilibrate: the servo drives the box and ends the stage
+    IsotropicServoSettings settings;
+    settings.servo.target_stress = stage.pressure;
+    settings.servo.max_inertial_number = stage.max_inertial_number;
+    settings.servo.settle_inertial_number = stage.settle_inertial_number;
+    settings.servo.relaxation = stage.relaxation;
+    settings.criteria.stress_tolerance = stage.tolerance;
+    settings.criteria.unbalanced_force = stage.unbalanced_force;
+    settings.criteria.kinetic_energy = stage.kinetic_energy;
+    settings.density = config.material.density;
+    settings.sizes = sizes;
+    loading.servo = std::make_shared<IsotropicServo>(settings, contacts);
+    simulation.add_module(loading.servo);
+  }
+  return loading;
+}
+
+//! Where a stage begins: its index s (from 0), its first step, and the reference its strains are
+//! measured from: the box at its start; a resumed stage's from the checkpoint, not the box at the
+//! restart.
+struct StageStart {
+  std::size_t s = 0;
+  std::int64_t first_step = 0;
+  StrainReference reference;
+};
+
+StageStart stage_start(std::size_t s, const Simulation& simulation, const Checkpoint* resumed) {
+  const PeriodicBox& box = simulation.state().box;
+  StageStart at{s, simulation.state().step, StrainReference{box.length, box.volume()}};
+  if (!resumed) return at;
+  const auto& n = resumed->extras.numbers;
+  at.first_step = static_cast<std::int64_t>(n.at("stage_first_step"));
+  if (n.count("stage_length_z")) {
+    PeriodicBox start = box;
+    start.length = Vec3{{n.at("stage_length_x"), n.at("stage_length_y"), n.at("stage_length_z")}};
+    at.reference = StrainReference{start.length, start.volume()};
+  }
+  return at;
+}
+
+//! The stage's thermo columns: the stage number, then the diagnostics.
+ThermoColumns stage_columns(const RunConfig& config, const StageStart& at, const SizeStatistics& sizes,
+                            const std::shared_ptr<ContactModule>& contacts) {
+  ThermoColumns columns;
+  columns.names = diagnostic_columns();
+  columns.names.insert(columns.names.begin(), "stage");
+  columns.terminal = {"p", "eta", "eps_v", "solid_fraction", "z_mech", "unbalanced_force", "max_overlap"};
+  const double density = config.material.density;
+  const bool kinetic = config.output.kinetic_stress;
+  const StrainReference reference = at.reference;
+  const std::size_t s = at.s;
+  columns.values = [contacts, sizes, reference, density, kinetic, s](const SimulationState& st) {
+    std::vector<double> v = diagnostic_values(measure(st, *contacts, sizes, reference, density, kinetic));
+    v.insert(v.begin(), static_cast<double>(s + 1));
+    return v;
+  };
+  return columns;
+}
+
+//! The stage's outputs (thermo, distributions, snapshots, checkpoints), added to `simulation`.
+//! Returns the stage and servo state that a checkpoint of this stage carries.
+CheckpointOutput::ExtrasSource add_stage_outputs(const RunConfig& config, const StageStart& at, const Loading& loading,
+                                                 const SizeStatistics& sizes, const RunOutputs& outputs, int rank,
+                                                 Simulation& simulation, const std::shared_ptr<ContactModule>& contacts) {
+  const StageConfig& stage = config.stages[at.s];
+  const std::shared_ptr<TriaxialLoading> triaxial = loading.triaxial;
+  // Every rank computes the (collective) thermo values; rank 0 prints and writes them.
+  simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval,
+                                                       rank == 0 ? outputs.thermo_csv : std::string(), at.first_step,
+                                                       stage.steps, rank == 0,
+                                                       stage_columns(config, at, sizes, contacts), outputs.series));
+  if (triaxial && !config.output.distribution_strains.empty())
+    simulation.add_module(std::make_shared<DistributionOutput>(
+        outputs.directory.string(), config.output.distribution_strains, config.output.distribution_bin,
+        static_cast<int>(at.s + 1), contacts,
+        [triaxial](const SimulationState& st) { return triaxial->axial_strain(st); }, simulation.state().step));
+  if (outputs.snapshots) {
+    // By steps in every stage; by axial strain in triaxial stages.
+    SnapshotOutput::StrainMeasure strain;
+    if (triaxial && config.output.snapshot_strain > 0.0)
+      strain = [triaxial](const SimulationState& st) { return triaxial->axial_strain(st); };
+    if (config.output.snapshot_interval > 0 || strain)
+      simulation.add_module(std::make_shared<SnapshotOutput>(outputs.snapshots, config.output.snapshot_interval,
+                                                             contacts, strain, config.output.snapshot_strain));
+  }
+  const auto extras = [at, stage_module = loading.module()](const SimulationState&) {
+    CheckpointExtras e;
+    e.numbers["stage"] = static_cast<double>(at.s);
+    e.numbers["stage_first_step"] = static_cast<double>(at.first_step);
+    e.numbers["stage_length_x"] = at.reference.length[0];
+    e.numbers["stage_length_y"] = at.reference.length[1];
+    e.numbers["stage_length_z"] = at.reference.length[2];
+    if (stage_module) stage_module->save_state(e.numbers);
+    return e;
+  };
+  if (config.output.checkpoint_interval > 0)
+    simulation.add_module(
+        std::make_shared<CheckpointOutput>(outputs.checkpoints, config.output.checkpoint_interval, contacts, extras));
+  return extras;
+}
+
+//! The end of a stage on the terminal (the shear's result, or the servo's equilibrium), and the
+//! box's deformation stopped.
+void report_stage_end(const RunConfig& config, const StageConfig& stage, const Loading& loading, std::int64_t taken,
+                      const SizeStatistics& sizes, Simulation& simulation, const ContactModule& contacts) {
+  if (const auto& triaxial = loading.triaxial) {
+    const StrainReference ref{simulation.state().box.length, simulation.state().box.volume()};
+    const Diagnostics d = measure(simulation.state(), contacts, sizes, ref, config.material.density, false);
+    std::printf("  end of shear after %lld steps%s: eps_1 = %.5f, eta = q/p = %.4f, phi = %.4f, Z_mech = %.3f, "
+                "f_NR = %.3f\n",
+                static_cast<long long>(taken), triaxial->out_of_time() ? " (wall-time budget)" : "",
+                triaxial->axial_strain(simulation.state()), d.eta, d.solid_fraction, d.mechanical_coordination,
+                d.non_rattler_fraction);
+    if (stage.lateral == "constant_p")
+      std::printf("  servo quality after eps_1 = 0.1 %%: |p - p'|/p' rms %.3e, max %.3e\n", triaxial->quality().rms(),
+                  triaxial->quality().max_error);
+    simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
+  }
+  if (const auto& servo = loading.servo) {
+    const Diagnostics& d = servo->last_check();
+    if (servo->converged())
+      std::printf("  at equilibrium after %lld steps: p = %.6g Pa, phi = %.4f, Z = %.3f, Z_mech = %.3f, "
+                  "unbalanced force %.2e\n",
+                  static_cast<long long>(taken), d.p, d.solid_fraction, d.coordination, d.mechanical_coordination,
+                  d.unbalanced_force);
+    else
+      std::printf("  WARNING: no equilibrium within max_steps = %lld (last check: p = %.6g Pa, unbalanced "
+                  "force %.2e); going on\n",
+                  static_cast<long long>(stage.steps), d.p, d.unbalanced_force);
+    simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
+  }
+}
+
+//! A checkpoint at the end of stage s starts the next one afresh (a series of runs branching from
+//! one prepared sample: same checkpoint, other settings for the later stages).
+void write_stage_checkpoint(std::size_t s, const RunOutputs& outputs, const Simulation& simulation,
+                            const ContactModule& contacts) {
+  CheckpointExtras e;
+  e.numbers["stage"] = static_cast<double>(s);
+  e.numbers["stage_first_step"] = static_cast<double>(simulation.state().step);
+  e.numbers["stage_complete"] = 1.0;
+  const std::string path = outputs.checkpoints->write(simulation.state(), contacts, e);
+  std::printf("  end of stage %zu: checkpoint %s (--restart it to run stage %zu on, with other settings "
+              "if wanted)\n",
+              s + 1, path.c_str(), s + 2);
+}
+
+//! Stage s, from its modules to its report. `resumed`: the checkpoint taken in the middle of this
+//! stage (a restart), else null. Returns false when the run stops early (a signal or the
+//! wall-time budget), after writing a checkpoint.
+bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed, const SizeStatistics& sizes,
+               const RunOutputs& outputs, int rank, Simulation& simulation,
+               const std::shared_ptr<ContactModule>& contacts, RunSummary& summary) {
+  const StageConfig& stage = config.stages[s];
+  const StageStart at = stage_start(s, simulation, resumed);
+  std::printf("stage %zu/%zu: %s, %lld steps%s\n", s + 1, config.stages.size(), stage.type.c_str(),
+              static_cast<long long>(stage.steps), resumed ? " (resumed)" : "");
+  if (stage.friction && !resumed) {
+    contacts->set_friction(*stage.friction);
+    std::printf("  friction = %g\n", *stage.friction);
+  }
+  simulation.clear_modules();
+  simulation.add_module(contacts);
+  const Loading loading = add_loading(config, stage, sizes, simulation, contacts);
+  if (outputs.dump) simulation.add_module(outputs.dump);
+  const auto extras = add_stage_outputs(config, at, loading, sizes, outputs, rank, simulation, contacts);
+  simulation.add_module(std::make_shared<StopOnSignal>(MPI_COMM_WORLD));
+  if (resumed) {
+    if (loading.module()) loading.module()->restore_state(resumed->extras.numbers);
+    simulation.resume();  // no force pass: the checkpoint's forces continue the run bitwise
+  } else {
+    simulation.setup();
+  }
+  const std::int64_t remaining = stage.steps - (simulation.state().step - at.first_step);
+  const PhaseTimes before = contacts->phase_times();
+  FencedClock stage_clock;
+  const std::int64_t taken = simulation.run(remaining);
+  print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state());
+  summary.steps += taken;
+  if (outputs.series) outputs.series->write();
+  const bool out_of_time = loading.triaxial && loading.triaxial->out_of_time();
+  if (stop_requested_on_any_rank(MPI_COMM_WORLD) || out_of_time) {
+    const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + stop_signal_name();
+    const std::string path = outputs.checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
+    std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(), path.c_str(),
+                static_cast<long long>(simulation.state().step), outputs.directory.string().c_str());
+    summary.stopped_early = true;
+    return false;
+  }
+  report_stage_end(config, stage, loading, taken, sizes, simulation, *contacts);
+  if (config.output.stage_checkpoints) write_stage_checkpoint(s, outputs, simulation, *contacts);
+  return true;
+}
+
+// --- 5. Finish -----------------------------------------------------------------------------------
+
+//! After a safety stop: the state that failed the check is kept for inspection (the error then
+//! goes up).
+void keep_stopped_state(const RunOutputs& outputs, Simulation& simulation, int rank) {
+  if (outputs.series) outputs.series->write();
+  SimulationState& failed = simulation.state();
+  const std::string path = (outputs.directory / "final.data").string();
+  const HostParticles all = comm::gather_particles(failed.particles, MPI_COMM_WORLD);
+  if (rank == 0) {
+    write_lammps_data(path, failed.box, all, "polydem state at safety stop");
+    std::fprintf(stderr, "polydem: state at the stop written to %s\n", path.c_str());
+  }
+}
+
+//! The stages from the first one to run (0 for a fresh run; a checkpoint's own stage, or the one
+//! after it for a stage-end checkpoint) to the last one or an early stop.
+void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const SizeStatistics& sizes,
+                const RunOutputs& outputs, int rank, Simulation& simulation,
+                const std::shared_ptr<ContactModule>& contacts, RunSummary& summary) {
   const bool after_stage = checkpoint && checkpoint->extras.numbers.count("stage_complete") &&
                            checkpoint->extras.numbers.at("stage_complete") != 0.0;
   const std::size_t first_stage =
       checkpoint ? static_cast<std::size_t>(checkpoint->extras.numbers.at("stage")) + (after_stage ? 1 : 0) : 0;
-  RunSummary summary;
-  summary.output_directory = out_dir.string();
-  summary.timestep = dt;
   try {
     for (std::size_t s = first_stage; s < config.stages.size(); ++s) {
-      const StageConfig& stage = config.stages[s];
-      const bool resuming = checkpoint && s == first_stage && !after_stage;
-      const std::int64_t stage_first_step =
-          resuming ? static_cast<std::int64_t>(checkpoint->extras.numbers.at("stage_first_step"))
-                   : simulation.state().step;
-      std::printf("stage %zu/%zu: %s, %lld steps%s\n", s + 1, config.stages.size(), stage.type.c_str(),
-                  static_cast<long long>(stage.steps), resuming ? " (resumed)" : "");
-      if (stage.friction && !resuming) {
-        contacts->set_friction(*stage.friction);
-        std::printf("  friction = %g\n", *stage.friction);
-      }
-      simulation.clear_modules();
-      simulation.add_module(contacts);
-      std::shared_ptr<IsotropicServo> servo;
-      std::shared_ptr<TriaxialLoading> triaxial;
-      if (stage.type == "triaxial") {
-        TriaxialSettings settings;
-        settings.lateral = stage.lateral;
-        settings.target_pressure = stage.pressure;
-        settings.lateral_stress = stage.lateral_stress;
-        settings.target_axial_strain = stage.axial_strain;
-        settings.wall_seconds = stage.wall_time;
-        settings.relaxation = stage.relaxation;
-        settings.density = config.material.density;
-        // ε̇1 from the inertial number with the chosen diameter; d̄ is measured now, over the
-        // particles with at least 2 contacts.
-        const StrainReference now{simulation.state().box.length, simulation.state().box.volume()};
-        const Diagnostics start = measure(simulation.state(), *contacts, sizes, now, config.material.density, false);
-        const double d = stage.diameter == "dmax" ? sizes.d_max : stage.diameter == "d50" ? sizes.d50 : start.diameter_bar;
-        settings.axial_strain_rate = stage.inertial_number * std::sqrt(stage.pressure / config.material.density) / d;
-        std::printf("  triaxial (%s): I_%s = %g, d = %.6g m, axial strain rate %.6g 1/s, to eps_1 = %g\n",
-                    stage.lateral.c_str(), stage.diameter.c_str(), stage.inertial_number, d,
-                    settings.axial_strain_rate, stage.axial_strain);
-        triaxial = std::make_shared<TriaxialLoading>(settings, contacts);
-        simulation.add_module(triaxial);
-      } else if (stage.type == "run") {
-        simulation.state().box.strain_rate =
-            Vec3{{stage.strain_rate[0], stage.strain_rate[1], stage.strain_rate[2]}};
-      } else {  // isotropic, equilibrate: the servo drives the box and ends the stage
-        IsotropicServoSettings settings;
-        settings.servo.target_stress = stage.pressure;
-        settings.servo.max_inertial_number = stage.max_inertial_number;
-        settings.servo.settle_inertial_number = stage.settle_inertial_number;
-        settings.servo.relaxation = stage.relaxation;
-        settings.criteria.stress_tolerance = stage.tolerance;
-        settings.criteria.unbalanced_force = stage.unbalanced_force;
-        settings.criteria.kinetic_energy = stage.kinetic_energy;
-        settings.density = config.material.density;
-        settings.sizes = sizes;
-        servo = std::make_shared<IsotropicServo>(settings, contacts);
-        simulation.add_module(servo);
-      }
-      if (dump) simulation.add_module(dump);
-      // Strains of the thermo columns from the start of the stage (a resumed stage takes the
-      // start's box lengths from the checkpoint, not the box at the restart).
-      StrainReference reference{simulation.state().box.length, simulation.state().box.volume()};
-      if (resuming && checkpoint->extras.numbers.count("stage_length_z")) {
-        PeriodicBox start = simulation.state().box;
-        start.length = Vec3{{checkpoint->extras.numbers.at("stage_length_x"), checkpoint->extras.numbers.at("stage_length_y"),
-                             checkpoint->extras.numbers.at("stage_length_z")}};
-        reference = StrainReference{start.length, start.volume()};
-      }
-      ThermoColumns columns;
-      columns.names = diagnostic_columns();
-      columns.names.insert(columns.names.begin(), "stage");
-      columns.terminal = {"p", "eta", "eps_v", "solid_fraction", "z_mech", "unbalanced_force", "max_overlap"};
-      const double density = config.material.density;
-      const bool kinetic = config.output.kinetic_stress;
-      columns.values = [contacts, sizes, reference, density, kinetic, s](const SimulationState& st) {
-        std::vector<double> v = diagnostic_values(measure(st, *contacts, sizes, reference, density, kinetic));
-        v.insert(v.begin(), static_cast<double>(s + 1));
-        return v;
-      };
-      // Every rank computes the (collective) thermo values; rank 0 prints and writes them.
-      simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval,
-                                                           rank == 0 ? thermo_csv : std::string(), stage_first_step,
-                                                           stage.steps, rank == 0, std::move(columns), series));
-      if (triaxial && !config.output.distribution_strains.empty())
-        simulation.add_module(std::make_shared<DistributionOutput>(
-            out_dir.string(), config.output.distribution_strains, config.output.distribution_bin,
-            static_cast<int>(s + 1), contacts,
-            [triaxial](const SimulationState& st) { return triaxial->axial_strain(st); }, simulation.state().step));
-      if (snapshots) {
-        // By steps in every stage; by axial strain in triaxial stages.
-        SnapshotOutput::StrainMeasure strain;
-        if (triaxial && config.output.snapshot_strain > 0.0)
-          strain = [triaxial](const SimulationState& st) { return triaxial->axial_strain(st); };
-        if (config.output.snapshot_interval > 0 || strain)
-          simulation.add_module(std::make_shared<SnapshotOutput>(snapshots, config.output.snapshot_interval, contacts,
-                                                                 strain, config.output.snapshot_strain));
-      }
-      std::shared_ptr<StepModule> stage_module = triaxial ? std::static_pointer_cast<StepModule>(triaxial)
-                                                          : std::static_pointer_cast<StepModule>(servo);
-      const auto extras = [s, stage_first_step, stage_module, reference](const SimulationState&) {
-        CheckpointExtras e;
-        e.numbers["stage"] = static_cast<double>(s);
-        e.numbers["stage_first_step"] = static_cast<double>(stage_first_step);
-        e.numbers["stage_length_x"] = reference.length[0];
-        e.numbers["stage_length_y"] = reference.length[1];
-        e.numbers["stage_length_z"] = reference.length[2];
-        if (stage_module) stage_module->save_state(e.numbers);
-        return e;
-      };
-      if (config.output.checkpoint_interval > 0)
-        simulation.add_module(
-            std::make_shared<CheckpointOutput>(checkpoints, config.output.checkpoint_interval, contacts, extras));
-      simulation.add_module(std::make_shared<StopOnSignal>(MPI_COMM_WORLD));
-      if (resuming) {
-        if (stage_module) stage_module->restore_state(checkpoint->extras.numbers);
-        simulation.resume();  // no force pass: the checkpoint's forces continue the run bitwise
-      } else {
-        simulation.setup();
-      }
-      const std::int64_t remaining = stage.steps - (simulation.state().step - stage_first_step);
-      const PhaseTimes before = contacts->phase_times();
-      FencedClock stage_clock;
-      const std::int64_t taken = simulation.run(remaining);
-      print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state());
-      summary.steps += taken;
-      if (series) series->write();
-      const bool out_of_time = triaxial && triaxial->out_of_time();
-      if (stop_requested_on_any_rank(MPI_COMM_WORLD) || out_of_time) {
-        const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + stop_signal_name();
-        const std::string path = checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
-        std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(),
-                    path.c_str(), static_cast<long long>(simulation.state().step), out_dir.string().c_str());
-        summary.stopped_early = true;
-        return summary;
-      }
-      if (triaxial) {
-        const StrainReference ref{simulation.state().box.length, simulation.state().box.volume()};
-        const Diagnostics d = measure(simulation.state(), *contacts, sizes, ref, config.material.density, false);
-        std::printf("  end of shear after %lld steps%s: eps_1 = %.5f, eta = q/p = %.4f, phi = %.4f, Z_mech = %.3f, "
-                    "f_NR = %.3f\n",
-                    static_cast<long long>(taken), triaxial->out_of_time() ? " (wall-time budget)" : "",
-                    triaxial->axial_strain(simulation.state()), d.eta, d.solid_fraction, d.mechanical_coordination,
-                    d.non_rattler_fraction);
-        if (stage.lateral == "constant_p")
-          std::printf("  servo quality after eps_1 = 0.1 %%: |p - p'|/p' rms %.3e, max %.3e\n", triaxial->quality().rms(),
-                      triaxial->quality().max_error);
-        simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
-      }
-      if (servo) {
-        const Diagnostics& d = servo->last_check();
-        if (servo->converged())
-          std::printf("  at equilibrium after %lld steps: p = %.6g Pa, phi = %.4f, Z = %.3f, Z_mech = %.3f, "
-                      "unbalanced force %.2e\n",
-                      static_cast<long long>(taken), d.p, d.solid_fraction, d.coordination,
-                      d.mechanical_coordination, d.unbalanced_force);
-        else
-          std::printf("  WARNING: no equilibrium within max_steps = %lld (last check: p = %.6g Pa, unbalanced "
-                      "force %.2e); going on\n",
-                      static_cast<long long>(stage.steps), d.p, d.unbalanced_force);
-        simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
-      }
-      if (config.output.stage_checkpoints) {
-        CheckpointExtras e;
-        e.numbers["stage"] = static_cast<double>(s);
-        e.numbers["stage_first_step"] = static_cast<double>(simulation.state().step);
-        e.numbers["stage_complete"] = 1.0;
-        const std::string path = checkpoints->write(simulation.state(), *contacts, e);
-        std::printf("  end of stage %zu: checkpoint %s (--restart it to run stage %zu on, with other settings "
-                    "if wanted)\n",
-                    s + 1, path.c_str(), s + 2);
-      }
+      const Checkpoint* resumed = s == first_stage && !after_stage ? checkpoint : nullptr;
+      if (!run_stage(config, s, resumed, sizes, outputs, rank, simulation, contacts, summary)) return;
     }
   } catch (const SafetyStop&) {
-    if (series) series->write();
-    // The state that failed the check is kept for inspection, then the error goes up.
-    SimulationState& failed = simulation.state();
-    const std::string path = (out_dir / "final.data").string();
-    const HostParticles all = comm::gather_particles(failed.particles, MPI_COMM_WORLD);
-    if (rank == 0) {
-      write_lammps_data(path, failed.box, all, "polydem state at safety stop");
-      std::fprintf(stderr, "polydem: state at the stop written to %s\n", path.c_str());
-    }
+    keep_stopped_state(outputs, simulation, rank);
     throw;
   }
-  std::printf("neighbor list rebuilds: %lld\n", contacts->rebuilds());
+}
 
+//! The end of a run that took all its stages: final.data with every particle in the box.
+void finish_run(const RunOutputs& outputs, Simulation& simulation, const ContactModule& contacts, int rank) {
+  std::printf("neighbor list rebuilds: %lld\n", contacts.rebuilds());
   SimulationState& final_state = simulation.state();
   wrap_positions(final_state.box, final_state.particles.position, final_state.particles.size());
   // By global id, whatever the rank count: runs on different rank counts compare line by line.
   const HostParticles all = comm::gather_particles(final_state.particles, MPI_COMM_WORLD);
   if (rank == 0)
-    write_lammps_data((out_dir / "final.data").string(), final_state.box, all, "polydem final configuration");
+    write_lammps_data((outputs.directory / "final.data").string(), final_state.box, all,
+                      "polydem final configuration");
+}
+
+}  // namespace
+
+RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
+  // On several ranks the same checks run on every rank (no rank waits for one that failed).
+  const int ranks = ranks_of(MPI_COMM_WORLD);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+
+  // 1. Check: everything that can fail on bad input or a bad checkpoint fails here, before any
+  // output (but for restore_contacts in phase 3, see make_contacts).
+  check_deck_for_ranks(config, ranks);
+  RunStart start = restart.empty() ? make_sample(config, rank) : read_restart(config, restart, rank, ranks);
+  const comm::Decomposition decomposition(MPI_COMM_WORLD, config.domain.grid, start.initial.box);
+  const SizeStatistics sizes = sample_sizes(start.initial.particles, rank);
+  const std::size_t sample_size = start.initial.particles.size();
+
+  // 2. Prepare the state.
+  const std::filesystem::path out_dir = prepare_output(config, start, decomposition, rank, ranks);
+  Simulation simulation = make_simulation(config, start);
+
+  // 3. Assemble what outlives a stage.
+  const Checkpoint* checkpoint = start.checkpoint ? &*start.checkpoint : nullptr;
+  const std::shared_ptr<ContactModule> contacts = make_contacts(config, sizes.d_min, checkpoint, decomposition);
+  print_sample(sample_size, sizes);
+  const RunOutputs outputs = open_outputs(config, out_dir, checkpoint, contacts, rank);
+  install_stop_signal_handlers();
+
+  // 4. Run each stage.
+  RunSummary summary;
+  summary.output_directory = out_dir.string();
+  summary.timestep = start.timestep;
+  run_stages(config, checkpoint, sizes, outputs, rank, simulation, contacts, summary);
+  if (summary.stopped_early) return summary;
+
+  // 5. Finish.
+  finish_run(outputs, simulation, *contacts, rank);
   return summary;
 }
 
