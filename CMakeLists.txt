@@ -30,7 +30,7 @@ endif()
 # Host code generation (GCC and Clang; a CUDA build leaves the host flags to nvcc_wrapper).
 # POLYDEM_HOST_ARCH: the -march the code is built for; "native" (default) uses the building
 # machine's instruction set (AVX2/AVX-512 where present: the contact law runs as a vector loop,
-# physics/contact_forces.cpp). Set it to e.g. x86-64-v3, or to "" for the compiler's default,
+# physics/lane_pass.cpp). Set it to e.g. x86-64-v3, or to "" for the compiler's default,
 # when the binaries run on other machines than the one that builds them.
 # Always: -ffp-contract=off, so that no multiply-add is fused behind the source's back: vector
 # and scalar code, and builds for different -march, do the same IEEE operations (the host force
@@ -81,6 +81,11 @@ add_library(polydem_lib
   src/comm/ghost_exchange.cpp
   src/comm/distribute.cpp
   src/physics/contact_forces.cpp
+  src/physics/lane_pass.cpp
+  src/physics/assembly_gather.cpp
+  src/physics/assembly_serial.cpp
+  src/physics/assembly_lanes.cpp
+  src/physics/assembly_blocks.cpp
   src/physics/restitution.cpp
   src/physics/contact_statistics.cpp
   src/run/simulation.cpp

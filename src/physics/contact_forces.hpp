@@ -17,6 +17,10 @@
 //! for its slots in contact, packed, in structure-of-arrays lanes, then the sums in slot order
 //! (the lane pass). The device pass branches per pair instead; all paths do the same operations
 //! per pair, so the same bits.
+//!
+//! Files: contact_forces.cpp (this interface: list adoption, path choice, scans and records), one
+//! file per assembly path (assembly_gather.cpp, assembly_serial.cpp, assembly_lanes.cpp,
+//! assembly_blocks.cpp), and the host paths' shared lane pass (lane_pass.hpp, lane_pass.cpp).
 #include <memory>
 #include <vector>
 
@@ -54,7 +58,7 @@ struct ContactRecords {
   Kokkos::View<double*, MemSpace> overlap;
 };
 
-//! Scratch of the host pass with one thread (contact_forces.cpp).
+//! Scratch of the host pass with one thread (lane_pass.hpp).
 struct ContactLanes;
 
 //! How the pass runs and how the partner's share of each pair reaches it (see above):
@@ -138,12 +142,16 @@ class ContactForces {
   //! Adds each slot's partner share (−slot force, slot torque on j) to its partner j through the
   //! transposed index, in slot order. Public for the same reason.
   void gather_partner_shares(Particles& particles);
+  //! The gather assembly (assembly_gather.cpp): the device pass, one row per thread, each slot's
+  //! partner share stored, then gather_partner_shares(). Public for the same reason.
+  void compute_gather(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
 
  private:
   void compute_serial(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
                       bool keep_slot_forces);
   void compute_blocks(Particles& particles, const PeriodicBox& box, double dt, bool advance_history,
                       bool keep_slot_forces);
+  void compute_lanes(Particles& particles, const PeriodicBox& box, double dt, bool advance_history);
   //! The host passes' partner sums, grown to `rows` if needed.
   const Kokkos::View<double* [6], MemSpace>& partner_sums(int rows);
   HertzMindlinParams params_;

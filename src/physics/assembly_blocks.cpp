@@ -1,0 +1,100 @@
+#include <algorithm>
+#include <vector>
+
+#include "physics/lane_pass.hpp"
+
+namespace polydem::physics {
+
+namespace {
+
+//! The blocks assembly's partner: the share goes to j's sum at once when this block holds j's
+//! first slot as a partner (then no earlier block adds to j), else it is stored per slot and the
+//! slot listed, for ContactForces::compute_blocks to add after every block, in slot order.
+struct BlockPartner {
+  detail::Untracked<double* [6]> sums;
+  detail::Untracked<const int*> first_partner_slot;
+  detail::UntrackedSlots slot_force, torque_on_j;
+  detail::Untracked<int*> listed;  //!< this block's list: listed(block_first_slot + k), k < *count
+  int block_first_slot;
+  int* count;
+  void release(int, int) const {}  // a slot out of contact adds nothing
+  void operator()(int s, int j, const ContactLanes& l, int t) const {
+    if (first_partner_slot(j) >= block_first_slot) {
+      for (int d = 0; d < 3; ++d) {
+        sums(j, d) = sums(j, d) - l.force_on_i[d][t];
+        sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][t];
+      }
+      return;
+    }
+    for (int d = 0; d < 3; ++d) {
+      slot_force(s, d) = l.force_on_i[d][t];
+      torque_on_j(s, d) = l.torque_on_j[d][t];
+    }
+    listed(block_first_slot + (*count)++) = s;
+  }
+};
+
+}  // namespace
+
+// Host threads: blocks of rows with about equal slots, each through the serial lane pass; then
+// the listed shares in slot order (block by block, each list in slot order), then the partner
+// sums added to the particles. Every partner sum gets its shares in slot order starting from
+// zero, as in the serial pass: the same bits, whatever the block count.
+void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double dt, bool advance_history,
+                                   bool keep_slot_forces) {
+  const int rows = list_.count;
+  const auto partner = partner_sums(rows);
+  const auto offsets = list_.offsets;
+  const int pairs = list_.pairs();
+  // Two blocks per thread, taken dynamically: a thread the host stalls holds up less of the pass.
+  const int blocks =
+      rows == 0 ? 0 : block_count_ > 0 ? block_count_ : 2 * Kokkos::DefaultHostExecutionSpace().concurrency();
+  // Kept between passes: nothing is allocated per step once the block count is set.
+  std::vector<int>& first_row = block_first_row_;
+  std::vector<int>& listed = block_listed_;
+  first_row.assign(static_cast<std::size_t>(blocks) + 1, rows);
+  listed.assign(static_cast<std::size_t>(blocks), 0);
+  for (int b = 0; b < blocks; ++b) {  // the first row whose slots start at or after b / blocks of them
+    const long long target = static_cast<long long>(pairs) * b / blocks;
+    first_row[static_cast<std::size_t>(b)] =
+        static_cast<int>(std::lower_bound(offsets.data(), offsets.data() + rows, target) - offsets.data());
+  }
+  const HertzMindlinParams params = params_;
+  const detail::LaneViews views(p, list_, slot_row_, history_, slot_force_);
+  const detail::Untracked<double* [6]> sums(partner);
+  const detail::Untracked<const int*> first_partner(first_partner_slot_);
+  const detail::UntrackedSlots slot_force(slot_force_), torque_on_j(slot_torque_j_);
+  const detail::Untracked<int*> listed_slots(listed_slots_);
+  int* const listed_count = listed.data();
+  const int* const block_row = first_row.data();
+  Kokkos::parallel_for(
+      "polydem::hertz_mindlin_blocks",
+      Kokkos::RangePolicy<Kokkos::DefaultHostExecutionSpace, Kokkos::Schedule<Kokkos::Dynamic>>(0, blocks),
+      [=](const int k) {
+        // Last block first: one thread then takes them in the order least like slot order, so a
+        // share summed out of turn would change bits (and fail the assembly tests).
+        const int b = blocks - 1 - k;
+        ContactLanes lanes;  // 37 KB on this thread's stack
+        const BlockPartner share{sums,         first_partner, slot_force, torque_on_j, listed_slots,
+                                 offsets(block_row[b]), listed_count + b};
+        detail::lane_pass(params, views, box, dt, advance_history, keep_slot_forces, block_row[b], block_row[b + 1], lanes,
+                  share);
+      });
+  // The listed shares: block 0 lists none (it holds the first slot of every partner it meets).
+  const auto neighbors = list_.neighbors;
+  listed_shares_ = 0;
+  for (int b = 0; b < blocks; ++b) listed_shares_ += listed[static_cast<std::size_t>(b)];
+  for (int b = 1; b < blocks; ++b)
+    for (int k = 0, begin = offsets(first_row[static_cast<std::size_t>(b)]); k < listed[static_cast<std::size_t>(b)];
+         ++k) {
+      const int s = listed_slots_(begin + k), j = neighbors(s);
+      for (int d = 0; d < 3; ++d) {
+        partner(j, d) = partner(j, d) - slot_force_(s, d);
+        partner(j, 3 + d) = partner(j, 3 + d) + slot_torque_j_(s, d);
+      }
+    }
+  slot_forces_kept_ = keep_slot_forces || !advance_history;
+  detail::add_partner_sums(partner, p, rows);
+}
+
+}  // namespace polydem::physics
