@@ -18,8 +18,10 @@
 #include <thread>
 
 #include "packing_fixture.hpp"
-#include "app/checkpoint.hpp"
-#include "app/sample.hpp"
+#include "io/checkpoint.hpp"
+#include "io/checkpoint_restore.hpp"
+#include "io/checkpoint_writer.hpp"
+#include "protocol/sample.hpp"
 #include "app/signals.hpp"
 #include "contact_test_rig.hpp"
 

@@ -1,0 +1,90 @@
+#pragma once
+//! The checkpoint schema: what a checkpoint holds, in memory (Checkpoint) and in its one HDF5 file
+//! (names, format version, checksum), and the write and read of that file. Putting a checkpoint
+//! into a run is checkpoint_restore.hpp and checkpoint_distribute.hpp; the series of files a run
+//! writes is checkpoint_writer.hpp.
+//!
+//! A checkpoint holds the particles in their current internal order (every per-particle array,
+//! force and torque included, since the first half kick after a restart uses them), the box with
+//! its strain rate, step, time and timestep, the contact module's neighbor list with the
+//! tangential history parallel to its slots, the rebuild criterion's reference state, friction,
+//! the neighbor search's method, level count and skin, and an opaque block of named numbers and
+//! strings for the driver's stage and servo state.
+//!
+//! Several ranks: rank 0 writes the one file, with every rank's owned particles rank by rank
+//! (/particles/rank_counts says where each rank's run starts) and the tangential history as pair
+//! records (/records: carrier id, partner id, value; see core/pair_records.hpp), and no neighbor
+//! list. One-rank checkpoints keep the list (bitwise restart without a rebuild) and carry the
+//! records too, so they restart on several ranks as well.
+//!
+//! Layout (format_version 2): root attributes format_version, ranks, particles (count), step, time,
+//! timestep, friction, box_lo, box_length, strain_rate, content_checksum; groups /particles
+//! (id, position, velocity, angular_velocity, force, torque, radius, mass, inertia, level,
+//! flags, rank_counts), /neighbor (offsets, neighbors, tangential_history, rank_levels;
+//! attributes method, levels, skin, cutoff_skin), /records (carrier, partner, value), /rebuild (reference_position; attributes box_lo, box_length, strain_rate, skin,
+//! max_cutoff, builds), /extras (number_keys, number_values, string_keys, string_values).
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "run/contact_module.hpp"
+#include "run/simulation.hpp"
+
+namespace polydem::app {
+
+//! Version of the layout above; a file of another version is refused.
+constexpr std::int64_t kCheckpointFormatVersion = 2;
+
+//! Stage and servo state that the driver saves and reads back; polydem's checkpoint code only
+//! stores it.
+struct CheckpointExtras {
+  std::map<std::string, double> numbers;
+  std::map<std::string, std::string> strings;
+};
+
+//! The content of a checkpoint, in device Views as a run holds it.
+struct Checkpoint {
+  SimulationState state;
+  neighbor::NeighborList list;                 //!< in the particle order of `state`
+  physics::SlotVectorView tangential_history;  //!< parallel to list.neighbors
+  neighbor::RebuildReference rebuild;
+  double friction = 0.0;
+  std::string neighbor_method;  //!< ContactSettings::method of the run
+  int neighbor_levels = 0;      //!< size levels in use (the automatic choice, once made)
+  double skin = 0.0;            //!< ContactSettings::skin (m)
+  CheckpointExtras extras;
+  int ranks = 1;                            //!< ranks of the run that wrote it
+  std::array<int, 3> grid{{1, 1, 1}};       //!< its decomposition
+  std::vector<std::int64_t> rank_counts;    //!< owned particles of each writer rank, in stored order
+  std::vector<int> rank_levels;             //!< each writer rank's size-level count
+  //! The tangential history as pair records by global ids (host; 3 values per record).
+  std::vector<GlobalId> record_carrier, record_partner;
+  std::vector<double> record_value;
+  //! Whether the stored neighbor list continues the run as it is (one rank wrote it and one
+  //! rank reads it); otherwise the lists are rebuilt from the records.
+  bool has_list() const { return ranks == 1 && list.count > 0; }
+};
+
+//! The checkpoint of a running simulation (Views shared, not copied).
+Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule& contacts,
+                              CheckpointExtras extras = {});
+
+//! The tangential history of `contacts` as pair records by global id (host; 3 values per record),
+//! the form in which a checkpoint stores it.
+void capture_history_records(const SimulationState& state, const ContactModule& contacts,
+                             std::vector<GlobalId>& carrier, std::vector<GlobalId>& partner,
+                             std::vector<double>& value);
+
+//! Writes `checkpoint` to `path` atomically (temporary file, fsync, rename). Throws
+//! std::runtime_error naming the file on failure; an earlier file at `path` is then intact.
+void write_checkpoint_file(const std::string& path, const Checkpoint& checkpoint);
+
+//! Reads and validates a checkpoint. Throws std::runtime_error naming the file and the problem:
+//! missing, not a readable HDF5 file (truncated, corrupt), another format version, a dataset or
+//! attribute missing or of the wrong size, a content checksum mismatch, or (when
+//! expected_particles >= 0) another particle count.
+Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_particles = -1);
+
+}  // namespace polydem::app

@@ -1,0 +1,110 @@
+#include "protocol/triaxial_module.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "physics/contact_statistics.hpp"
+
+namespace polydem::app {
+
+TriaxialLoading::TriaxialLoading(const TriaxialSettings& settings, std::shared_ptr<const ContactModule> contacts)
+    : settings_(settings), contacts_(std::move(contacts)) {}
+
+void TriaxialLoading::setup(SimulationState& state) {
+  reference_z_ = state.box.length[2];
+  start_ = std::chrono::steady_clock::now();
+  quality_ = ServoQuality{};
+  integral_rate_[0] = integral_rate_[1] = 0.0;
+  // The axial rate from the start; the lateral servo's first command once forces exist.
+  state.box.strain_rate = Vec3{{0.5 * settings_.axial_strain_rate, 0.5 * settings_.axial_strain_rate,
+                                -settings_.axial_strain_rate}};
+}
+
+void TriaxialLoading::after_setup(SimulationState& state) { control(state); }
+
+void TriaxialLoading::control(SimulationState& state) {
+  PeriodicBox& box = state.box;
+  const double axial_rate = -settings_.axial_strain_rate;  // compression shortens z
+  if (settings_.lateral == "constant_volume") {
+    box.strain_rate = Vec3{{-0.5 * axial_rate, -0.5 * axial_rate, axial_rate}};
+    return;
+  }
+  const physics::ContactSums sums = contacts_->contact_sums(state);
+  const double volume = box.volume();
+  double sigma[3];
+  for (int d = 0; d < 3; ++d) sigma[d] = sums.force_branch[d][d] / volume;
+  const double p = (sigma[0] + sigma[1] + sigma[2]) / 3.0;
+  if (axial_strain(state) > settings_.settle_strain && settings_.lateral == "constant_p") {
+    const double error = std::fabs(p - settings_.target_pressure) / settings_.target_pressure;
+    quality_.samples += 1.0;
+    quality_.sum_squares += error * error;
+    quality_.max_error = std::max(quality_.max_error, error);
+  }
+  const double lateral_target = settings_.lateral == "constant_p" ? 0.5 * (3.0 * settings_.target_pressure - sigma[2])
+                                                                 : settings_.lateral_stress;
+  // Each lateral axis: feed-forward of the volume-preserving rate −ε̇_z/2, plus a proportional and
+  // an integral term on its stress error. The proportional gain is that of the isotropic servo
+  // (1/(K τ)); the integral term learns the extra rate dilatancy or contraction needs, so that a
+  // steady shear leaves no steady stress error.
+  const double stiffness = sums.stiffness_branch2 / (3.0 * volume);
+  const double longest = std::max({box.length[0], box.length[1], box.length[2]});
+  Vec3 rate{{-0.5 * axial_rate, -0.5 * axial_rate, axial_rate}};
+  if (stiffness > 0.0) {
+    physics::ServoParams servo;
+    servo.target_stress = lateral_target;
+    servo.relaxation = settings_.relaxation;
+    const double tau = physics::servo_relaxation_time(servo, stiffness, 0.6, settings_.density, longest);
+    const double interval = settings_.control_interval * state.timestep;
+    const double cap = 10.0 * settings_.axial_strain_rate + 0.1 * settings_.target_pressure / (stiffness * tau);
+    for (int d = 0; d < 2; ++d) {
+      const double proportional = (sigma[d] - lateral_target) / (stiffness * tau);
+      integral_rate_[d] = std::clamp(integral_rate_[d] + proportional * interval / tau, -cap, cap);
+      rate[d] = std::clamp(rate[d] + proportional + integral_rate_[d], -cap, cap);
+    }
+  }
+  box.strain_rate = rate;
+}
+
+void TriaxialLoading::resume(SimulationState&) { start_ = std::chrono::steady_clock::now(); }
+
+void TriaxialLoading::save_state(std::map<std::string, double>& out) const {
+  out["triaxial.reference_z"] = reference_z_;
+  out["triaxial.integral_x"] = integral_rate_[0];
+  out["triaxial.integral_y"] = integral_rate_[1];
+  out["triaxial.quality_samples"] = quality_.samples;
+  out["triaxial.quality_sum_squares"] = quality_.sum_squares;
+  out["triaxial.quality_max"] = quality_.max_error;
+}
+
+void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
+  reference_z_ = in.at("triaxial.reference_z");
+  integral_rate_[0] = in.at("triaxial.integral_x");
+  integral_rate_[1] = in.at("triaxial.integral_y");
+  quality_.samples = in.at("triaxial.quality_samples");
+  quality_.sum_squares = in.at("triaxial.quality_sum_squares");
+  quality_.max_error = in.at("triaxial.quality_max");
+}
+
+StepReads TriaxialLoading::reads_of_step(const SimulationState& state) const {
+  // The box of the step is final here, so the strain the stop tests is known: the step that
+  // reaches the target strain is the stage's last, which the driver measures. (A stop for the
+  // wall-time budget writes a checkpoint only, which reads no per-contact force.)
+  if (axial_strain(state) >= settings_.target_axial_strain) return StepReads{};
+  const bool command = (state.step + 1) % settings_.control_interval == 0 && settings_.lateral != "constant_volume";
+  return StepReads{command, false};
+}
+
+void TriaxialLoading::end_of_step(SimulationState& state) {
+  if (state.step % settings_.control_interval == 0) control(state);
+}
+
+bool TriaxialLoading::stop_requested(const SimulationState& state) const {
+  if (settings_.wall_seconds > 0.0 &&
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > settings_.wall_seconds) {
+    out_of_time_ = true;
+    return true;
+  }
+  return axial_strain(state) >= settings_.target_axial_strain;
+}
+
+}  // namespace polydem::app
