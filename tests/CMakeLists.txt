@@ -132,6 +132,9 @@ add_test(NAME cli_restart COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_restart.s
                                   $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
 
+add_test(NAME cli_step_zero COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_step_zero.sh
+         $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_step_zero PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" TIMEOUT 300)
 add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_input.sh
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")

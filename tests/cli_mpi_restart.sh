@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # Restart on several ranks. A 2-rank run writes checkpoints every 1000 steps; restarting its
 # step-1000 checkpoint on 2 ranks reaches the same final state bit for bit (N steps + restart +
-# N steps = 2N steps). The same checkpoint restarted on 1 rank, and a 1-rank run's checkpoint
+# N steps = 2N steps), with no rebuild at the restart (each rank's lists and ghosts come back).
+# Writing checkpoints does not change the trajectory: the same deck without them ends in the
+# same bits. A checkpoint on a stage's last step (step 2000 here), restarted into a copy of the
+# run's directory, leaves a thermo.csv identical to the uninterrupted one (no zero row at the
+# next stage's start, no row twice). A SIGTERM checkpoint restarts bitwise too. The same checkpoint restarted on 1 rank, and a 1-rank run's checkpoint
 # restarted on 2 ranks, give the same physics: every particle's final position and velocity
 # within a tolerance of the round-off that per-particle sums in another order leave (1e-9 of the
 # box length, 1e-6 of the largest speed), and the same contacts count.
@@ -10,6 +14,10 @@ exe=$1; src=$2; mpiexec=$3
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 cd "$work"
 run() { local np=$1; shift; "$mpiexec" -np "$np" --oversubscribe --allow-run-as-root "$exe" "$src/tests/decks/quick.toml" \
+  --set sample.solid_fraction=0.3 --set sample.particles=1500 --set 'stage.1.strain_rate=[-2.3e4,-2.3e4,-2.3e4]' \
+  --set run.max_overlap=0.5 --set output.checkpoint=1000 --set output.keep_checkpoints=10 --threads 1 "$@"; }
+# The same as a process of its own (exec: the signal goes to mpiexec, which forwards it to the ranks).
+run_exec() { local np=$1; shift; exec "$mpiexec" -np "$np" --oversubscribe --allow-run-as-root "$exe" "$src/tests/decks/quick.toml" \
   --set sample.solid_fraction=0.3 --set sample.particles=1500 --set 'stage.1.strain_rate=[-2.3e4,-2.3e4,-2.3e4]' \
   --set run.max_overlap=0.5 --set output.checkpoint=1000 --set output.keep_checkpoints=10 --threads 1 "$@"; }
 same() {  # final.data files equal after the title line
@@ -42,9 +50,49 @@ PY
 run 2 --set output.directory='"two"' > two.log
 [ -f two/checkpoint_0000001000.h5 ] || { echo "no step-1000 checkpoint"; ls two; exit 1; }
 run 2 --set output.directory='"two_again"' --restart two/checkpoint_0000001000.h5 > two_again.log
-grep -q "written on 2 rank(s): lists rebuilt from the pair records" two_again.log || { cat two_again.log; exit 1; }
+grep -q "written on 2 rank(s)$" two_again.log || { echo "the 2-rank restart rebuilt its lists"; cat two_again.log; exit 1; }
 same two/final.data two_again/final.data
 echo "2 ranks -> restart on 2 ranks: bitwise"
+
+run 2 --set output.directory='"two_plain"' --set output.checkpoint=0 > two_plain.log
+same two/final.data two_plain/final.data
+cmp two/thermo.csv two_plain/thermo.csv || { echo "checkpoints changed the thermo rows"; exit 1; }
+echo "2 ranks with and without checkpoints: bitwise"
+
+# The checkpoint on stage 1's last step, restarted in a copy of the finished run's directory.
+cp -r two cut
+run 2 --set output.directory='"cut"' --restart cut/checkpoint_0000002000.h5 > cut.log
+same two/final.data cut/final.data
+cmp two/thermo.csv cut/thermo.csv || { echo "thermo.csv after a restart at a stage boundary:"; diff two/thermo.csv cut/thermo.csv; exit 1; }
+/usr/bin/python3 - two/thermo.csv <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+start = [r for r in rows if r["stage"] == "2"][0]
+assert int(start["step"]) == 2000 and float(start["p"]) > 0 and float(start["unbalanced_force"]) > 0, start
+keys = [(r["step"], r["stage"]) for r in rows]
+assert len(keys) == len(set(keys)), "a (step, stage) row twice"
+PY
+echo "restart on a stage's last step: the same thermo.csv, bitwise final state"
+
+# A stop by SIGTERM (a checkpoint where the signal lands), restarted on 2 ranks: bitwise.
+for attempt in 1 2 3; do
+  rm -rf term
+  ( run_exec 2 --set output.directory='"term"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' ) > term.log 2>&1 &
+  pid=$!
+  for _ in $(seq 1 200); do
+    [ -f term/thermo.csv ] && [ "$(wc -l < term/thermo.csv)" -ge 4 ] && break
+    sleep 0.05
+  done
+  kill -TERM $pid 2>/dev/null || true
+  wait $pid || true
+  grep -q "stopped by SIGTERM" term.log && break
+done
+grep -q "stopped by SIGTERM" term.log || { echo "no SIGTERM stop in 3 attempts"; cat term.log; exit 1; }
+run 2 --set output.directory='"term"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' --restart term > term_again.log
+run 2 --set output.directory='"term_plain"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' > term_plain.log
+same term/final.data term_plain/final.data
+cmp term/thermo.csv term_plain/thermo.csv || { echo "thermo.csv after a SIGTERM restart differs"; exit 1; }
+echo "SIGTERM at step $(grep -o 'written at step [0-9]*' term.log) -> restart on 2 ranks: bitwise"
 
 run 1 --set output.directory='"two_on_one"' --restart two/checkpoint_0000001000.h5 > two_on_one.log
 close two/final.data two_on_one/final.data

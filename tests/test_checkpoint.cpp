@@ -204,7 +204,9 @@ TEST(Checkpoint, DamagedOrMismatchedFilesGiveClearErrors) {
     H5Awrite(a, H5T_NATIVE_LLONG, &other);
     H5Aclose(a);
   });
-  EXPECT_NE(expect_load_error(version).find("format version 99, this polydem reads version " + std::to_string(app::kCheckpointFormatVersion)), std::string::npos);
+  EXPECT_NE(expect_load_error(version).find("format version 99, this polydem reads versions " +
+                                                std::to_string(app::kCheckpointOldestReadVersion) + " to " +
+                                                std::to_string(app::kCheckpointFormatVersion)), std::string::npos);
 
   const std::string missing = edit("missing.h5", [](hid_t f) { H5Ldelete(f, "/particles/velocity", H5P_DEFAULT); });
   EXPECT_NE(expect_load_error(missing).find("dataset 'velocity' is missing"), std::string::npos);

@@ -88,11 +88,14 @@ DistributionOutput::DistributionOutput(std::string directory, std::vector<double
     : directory_(std::move(directory)), strains_(std::move(strains)), bin_width_(bin_width), stage_(stage),
       contacts_(std::move(contacts)), strain_(std::move(strain)) {
   std::sort(strains_.begin(), strains_.end());
-  force_rows_ = csv_rows_up_to(force_path(), 1, step_now);
-  connectivity_rows_ = csv_rows_up_to(connectivity_path(), 1, step_now);
+  // Earlier stages' rows (this stage's at step_now: written again by a restart's setup).
+  const RowsToKeep keep{1, step_now, 0, stage_ - 1};
+  force_rows_ = csv_rows_up_to(force_path(), keep);
+  connectivity_rows_ = csv_rows_up_to(connectivity_path(), keep);
 }
 
-void DistributionOutput::setup(SimulationState& state) { check(state); }
+// After the set-up force pass: the contact forces are those of the current state.
+void DistributionOutput::after_setup(SimulationState& state) { check(state); }
 
 void DistributionOutput::resume(SimulationState& state) {
   // The strains passed before the checkpoint were written then (their rows were kept).

@@ -55,7 +55,7 @@ class DistributionOutput : public StepModule {
   DistributionOutput(std::string directory, std::vector<double> strains, double bin_width, int stage,
                      std::shared_ptr<const ContactModule> contacts, StrainMeasure strain, std::int64_t step_now);
   std::string name() const override { return "distributions"; }
-  void setup(SimulationState& state) override;
+  void after_setup(SimulationState& state) override;
   void resume(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   //! The contact forces are recomputed from the state (contact_records), velocities included;

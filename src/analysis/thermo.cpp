@@ -57,8 +57,11 @@ ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, s
   }
 }
 
-void ThermoOutput::setup(SimulationState& state) {
-  resume(state);
+void ThermoOutput::setup(SimulationState& state) { resume(state); }
+
+// After the set-up force pass: the stage's first row has its forces, stresses and unbalanced
+// force (before it, a loaded packing showed p = 0).
+void ThermoOutput::after_setup(SimulationState& state) {
   if (state.step == first_step_) write(state);
 }
 

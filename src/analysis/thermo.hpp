@@ -39,7 +39,10 @@ class ThermoOutput : public StepModule {
                std::int64_t stage_steps, bool print, ThermoColumns extra = {},
                std::shared_ptr<TimeSeriesFile> series = nullptr);
   std::string name() const override { return "thermo"; }
+  //! Columns before the extra ones: step, time, the two kinetic energies, volume.
+  static constexpr int base_columns = 5;
   void setup(SimulationState& state) override;
+  void after_setup(SimulationState& state) override;
   void resume(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   StepReads reads_of_step(const SimulationState& state) const override {

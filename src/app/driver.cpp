@@ -273,9 +273,13 @@ RunOutputs open_outputs(const RunConfig& config, const std::filesystem::path& ou
       for (const char* name : {"thermo.csv", "series.h5", "force_distribution.csv", "connectivity.csv"})
         std::filesystem::remove(out_dir / name);
     } else {
-      truncate_csv_after_step(o.thermo_csv, 0, checkpoint->state.step);
+      // At the checkpoint's step, the rows of its stage (number s + 1) and earlier ones: the
+      // next stage's first rows at that step are written again when it starts.
+      const std::int64_t step = checkpoint->state.step;
+      const std::int64_t stage = static_cast<std::int64_t>(checkpoint->extras.numbers.at("stage")) + 1;
+      truncate_csv_after_step(o.thermo_csv, RowsToKeep{0, step, ThermoOutput::base_columns, stage});
       for (const char* name : {"force_distribution.csv", "connectivity.csv"})
-        truncate_csv_after_step((out_dir / name).string(), 1, checkpoint->state.step);
+        truncate_csv_after_step((out_dir / name).string(), RowsToKeep{1, step, 0, stage});
       o.series->adopt_csv(o.thermo_csv);
     }
   }
@@ -370,7 +374,7 @@ ThermoColumns stage_columns(const RunConfig& config, const StageStart& at, const
                             const std::shared_ptr<ContactModule>& contacts) {
   ThermoColumns columns;
   columns.names = diagnostic_columns();
-  columns.names.insert(columns.names.begin(), "stage");
+  columns.names.insert(columns.names.begin(), "stage");  // column ThermoOutput::base_columns
   columns.terminal = {"p", "eta", "eps_v", "solid_fraction", "z_mech", "unbalanced_force", "max_overlap"};
   const double density = config.material.density;
   const bool kinetic = config.output.kinetic_stress;

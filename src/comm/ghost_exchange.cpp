@@ -1,5 +1,6 @@
 #include "comm/ghost_exchange.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -320,10 +321,37 @@ void GhostExchange::migrate(Particles& particles, const PeriodicBox& box, PairRe
 }
 
 void GhostExchange::borders(Particles& particles, const PeriodicBox& box) {
+  decomposition_.require_fits(box, halos_.largest());
+  exchange_borders(particles, box, nullptr);
+}
+
+std::vector<std::vector<int>> GhostExchange::send_lists() const {
+  std::vector<std::vector<int>> lists;
+  for (const Stage& stage : stages_) {
+    const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), stage.send_index);
+    lists.emplace_back(host.data(), host.data() + stage.send_count);
+  }
+  return lists;
+}
+
+void GhostExchange::restore_borders(Particles& particles, const PeriodicBox& box,
+                                    const std::vector<std::vector<int>>& lists) {
+  int expected = 0;
+  for (int d = 0; d < 3; ++d)
+    if (decomposition_.grid()[d] > 1)
+      expected += decomposition_.lower_neighbor(d) == decomposition_.upper_neighbor(d) ? 1 : 2;
+  if (static_cast<int>(lists.size()) != expected)
+    throw std::runtime_error("restart: the checkpoint holds " + std::to_string(lists.size()) +
+                             " ghost send lists for this rank, its subdomain exchanges in " +
+                             std::to_string(expected) + " stages (another decomposition?)");
+  exchange_borders(particles, box, &lists);
+}
+
+void GhostExchange::exchange_borders(Particles& particles, const PeriodicBox& box,
+                                     const std::vector<std::vector<int>>* given) {
   particles.resize_ghosts(0);
   stages_.clear();
   const Decomposition& dec = decomposition_;
-  dec.require_fits(box, halos_.largest());
   const HaloTable halos = halos_;
   const double skin = skin_;
   for (int d = 0; d < 3; ++d) {
@@ -334,31 +362,47 @@ void GhostExchange::borders(Particles& particles, const PeriodicBox& box) {
     const bool one_neighbor = dec.lower_neighbor(d) == dec.upper_neighbor(d);
     const int directions = one_neighbor ? 1 : 2;
     // Bit 1: within its halo of the lower face; bit 2: of the upper face.
-    IntView near("comm::near_face", n);
-    const VectorView x = particles.position;
-    const ScalarView radius = particles.radius;
-    const PeriodicBox b = box;
-    Kokkos::parallel_for(
-        "comm::border_select", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int i) {
-          const double s = fraction(b, x(i, d), d);
-          const double halo = halos.halo_of(radius(i), skin);
-          int bits = 0;
-          if (fraction_delta(s, lo) * length < halo) bits |= 1;
-          if (fraction_delta(hi, s) * length < halo) bits |= 2;
-          near(i) = one_neighbor ? (bits != 0 ? 1 : 0) : bits;
-        });
+    IntView near("comm::near_face", given ? 0 : n);
+    if (!given) {
+      const VectorView x = particles.position;
+      const ScalarView radius = particles.radius;
+      const PeriodicBox b = box;
+      Kokkos::parallel_for(
+          "comm::border_select", Kokkos::RangePolicy<ExecSpace>(0, n), KOKKOS_LAMBDA(const int i) {
+            const double s = fraction(b, x(i, d), d);
+            const double halo = halos.halo_of(radius(i), skin);
+            int bits = 0;
+            if (fraction_delta(s, lo) * length < halo) bits |= 1;
+            if (fraction_delta(hi, s) * length < halo) bits |= 2;
+            near(i) = one_neighbor ? (bits != 0 ? 1 : 0) : bits;
+          });
+    }
     for (int k = 1; k <= directions; ++k) {
       Stage stage;
       stage.dim = d;
       stage.send_to = k == 1 ? dec.lower_neighbor(d) : dec.upper_neighbor(d);
       stage.receive_from = k == 1 ? dec.upper_neighbor(d) : dec.lower_neighbor(d);
-      IntView flag("comm::border_flag", n);
-      const int bit = one_neighbor ? 1 : k;
-      Kokkos::parallel_for(
-          "comm::border_flag", Kokkos::RangePolicy<ExecSpace>(0, n),
-          KOKKOS_LAMBDA(const int i) { flag(i) = (near(i) & bit) ? 1 : 0; });
-      IntView position("comm::border_position", n);
-      stage.send_index = select(flag, n, 1, position, stage.send_count);
+      if (given) {
+        // A restart: the send list of the checkpointed run's last borders(), as it was.
+        const std::vector<int>& list = (*given)[stages_.size()];
+        for (int i : list)
+          if (i < 0 || i >= n)
+            throw std::runtime_error("restart: a ghost send list names entry " + std::to_string(i) + " of " +
+                                     std::to_string(n));
+        stage.send_count = static_cast<int>(list.size());
+        stage.send_index = IntView(Kokkos::ViewAllocateWithoutInitializing("comm::send_index"), stage.send_count);
+        const auto host = Kokkos::create_mirror_view(stage.send_index);
+        std::copy(list.begin(), list.end(), host.data());
+        Kokkos::deep_copy(stage.send_index, host);
+      } else {
+        IntView flag("comm::border_flag", n);
+        const int bit = one_neighbor ? 1 : k;
+        Kokkos::parallel_for(
+            "comm::border_flag", Kokkos::RangePolicy<ExecSpace>(0, n),
+            KOKKOS_LAMBDA(const int i) { flag(i) = (near(i) & bit) ? 1 : 0; });
+        IntView position("comm::border_position", n);
+        stage.send_index = select(flag, n, 1, position, stage.send_count);
+      }
       Buffer out(Kokkos::ViewAllocateWithoutInitializing("comm::border_out"), kParticleValues * stage.send_count);
       pack_particles(particles, stage.send_index, stage.send_count, out);
       Buffer in;

@@ -88,6 +88,13 @@ class GhostExchange {
   //! Appends the ghosts of this subdomain (particles.ghosts() afterwards) and records the send
   //! lists for forward() and reverse_forces().
   void borders(Particles& particles, const PeriodicBox& box);
+  //! The send lists of the last borders(), one per exchange stage (host copies): with the owned
+  //! particles in their order, what a checkpoint needs to give a restart the same ghosts.
+  std::vector<std::vector<int>> send_lists() const;
+  //! borders() with the send lists given (a restart on the checkpointed run's decomposition):
+  //! the ghosts, their order and the forward/reverse plan are those of the run being continued,
+  //! so the restart takes no rebuild and continues bitwise. Throws when the lists do not fit.
+  void restore_borders(Particles& particles, const PeriodicBox& box, const std::vector<std::vector<int>>& lists);
 
   //! Ghost positions, velocities and angular velocities from their owners.
   void forward(Particles& particles);
@@ -111,6 +118,8 @@ class GhostExchange {
   //! Sends `send_values` doubles of `send` to `to` while receiving from `from` into `receive`
   //! (resized); the receive size comes in a first message. Returns the doubles received.
   int sendrecv(int to, int from, const Buffer& send, int send_values, Buffer& receive, int tag);
+  //! borders() with its send lists selected by the halos (given == null) or given.
+  void exchange_borders(Particles& particles, const PeriodicBox& box, const std::vector<std::vector<int>>* given);
   //! The same with a known receive size (forward/reverse communication).
   void sendrecv_known(int to, int from, const Buffer& send, int send_values, const Buffer& receive,
                       int receive_values, int tag);

@@ -86,6 +86,8 @@ struct HostArrays {
   std::vector<std::int64_t> rank_counts, record_carrier, record_partner;
   std::vector<int> rank_levels;
   std::vector<double> record_value;
+  std::vector<std::int64_t> local_sizes, local_ints;
+  std::vector<double> local_reals;
 
   std::int64_t checksum() const {
     Checksum c;
@@ -103,6 +105,9 @@ struct HostArrays {
     c.add(record_carrier);
     c.add(record_partner);
     c.add(record_value);
+    c.add(local_sizes);  // empty (no bytes) in format 2: its checksums still hold
+    c.add(local_ints);
+    c.add(local_reals);
     return c.value();
   }
 };
@@ -141,6 +146,81 @@ Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule&
   return c;
 }
 
+// Encoding of a rank's run in /rank_local.
+// ints:  list rows, list slots, reference rows, rebuild count, ghost stages S, the S send-list
+//        lengths, then the send lists, the list's offsets (rows + 1) and its neighbors (slots)
+// reals: list cutoff_skin, rebuild box lo, length, strain_rate (3 each), rebuild skin, max_cutoff,
+//        then the tangential history (3 per slot) and the reference positions (3 per row)
+void capture_rank_local(const SimulationState& state, const ContactModule& contacts, std::vector<std::int64_t>& ints,
+                        std::vector<double>& reals) {
+  (void)state;
+  const neighbor::NeighborList& list = contacts.forces().list();
+  const neighbor::RebuildReference reference = contacts.criterion().reference();
+  const std::vector<int> offsets = list.count > 0 ? to_host(list.offsets) : std::vector<int>{};
+  const std::vector<int> neighbors = list.count > 0 ? to_host(list.neighbors) : std::vector<int>{};
+  const std::vector<double> history = to_host_rows(contacts.forces().tangential_history());
+  const std::vector<double> positions = to_host_rows(reference.position);
+  const std::vector<std::vector<int>> sends =
+      contacts.exchange() ? contacts.exchange()->send_lists() : std::vector<std::vector<int>>{};
+  ints = {list.count, static_cast<std::int64_t>(neighbors.size()), static_cast<std::int64_t>(positions.size() / 3),
+          reference.builds, static_cast<std::int64_t>(sends.size())};
+  for (const auto& send : sends) ints.push_back(static_cast<std::int64_t>(send.size()));
+  for (const auto& send : sends) ints.insert(ints.end(), send.begin(), send.end());
+  ints.insert(ints.end(), offsets.begin(), offsets.end());
+  ints.insert(ints.end(), neighbors.begin(), neighbors.end());
+  reals = {list.cutoff_skin};
+  for (const Vec3* v : {&reference.box.lo, &reference.box.length, &reference.box.strain_rate})
+    for (int d = 0; d < 3; ++d) reals.push_back((*v)[d]);
+  reals.push_back(reference.skin);
+  reals.push_back(reference.max_cutoff);
+  reals.insert(reals.end(), history.begin(), history.end());
+  reals.insert(reals.end(), positions.begin(), positions.end());
+}
+
+void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,
+                      Checkpoint& c) {
+  const auto fail = [] { throw std::runtime_error("the rank's /rank_local run is inconsistent"); };
+  std::size_t k = 0;
+  const auto next_int = [&] {
+    if (k >= int_count) fail();
+    return ints[k++];
+  };
+  const std::int64_t rows = next_int(), slots = next_int(), reference_rows = next_int(), builds = next_int(),
+                     stages = next_int();
+  if (rows < 0 || slots < 0 || reference_rows < 0 || stages < 0 || stages > 6) fail();
+  std::vector<std::int64_t> send_sizes;
+  for (std::int64_t s = 0; s < stages; ++s) send_sizes.push_back(next_int());
+  c.ghost_send_lists.clear();
+  for (std::int64_t size : send_sizes) {
+    if (size < 0 || k + static_cast<std::size_t>(size) > int_count) fail();
+    c.ghost_send_lists.emplace_back(ints + k, ints + k + size);
+    k += static_cast<std::size_t>(size);
+  }
+  const std::size_t offset_count = rows > 0 ? static_cast<std::size_t>(rows) + 1 : 0;
+  if (k + offset_count + static_cast<std::size_t>(slots) != int_count) fail();
+  const std::vector<int> offsets(ints + k, ints + k + offset_count);
+  k += offset_count;
+  const std::vector<int> neighbors(ints + k, ints + int_count);
+  if (rows > 0 && (offsets.front() != 0 || offsets.back() != slots)) fail();
+  const std::size_t history_reals = 3 * static_cast<std::size_t>(slots),
+                    position_reals = 3 * static_cast<std::size_t>(reference_rows);
+  if (real_count != 12 + history_reals + position_reals) fail();
+  c.list.count = static_cast<int>(rows);
+  c.list.cutoff_skin = reals[0];
+  c.list.offsets = to_device(rows > 0 ? offsets : std::vector<int>{0}, "neighbor::offsets");
+  c.list.neighbors = to_device(neighbors, "neighbor::neighbors");
+  c.rebuild.box.lo = Vec3{{reals[1], reals[2], reals[3]}};
+  c.rebuild.box.length = Vec3{{reals[4], reals[5], reals[6]}};
+  c.rebuild.box.strain_rate = Vec3{{reals[7], reals[8], reals[9]}};
+  c.rebuild.skin = reals[10];
+  c.rebuild.max_cutoff = reals[11];
+  c.rebuild.builds = builds;
+  c.tangential_history = to_device_rows<physics::SlotVectorView>(
+      std::vector<double>(reals + 12, reals + 12 + history_reals), "tangential_history");
+  c.rebuild.position = to_device_rows(std::vector<double>(reals + 12 + history_reals, reals + real_count),
+                                      "neighbor::reference_position");
+}
+
 void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
   const HostParticles p = c.state.particles.copy_to_host();
   HostArrays a;
@@ -164,6 +244,9 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
   a.record_carrier = c.record_carrier;
   a.record_partner = c.record_partner;
   a.record_value = c.record_value;
+  a.local_sizes = c.local_sizes;
+  a.local_ints = c.local_ints;
+  a.local_reals = c.local_reals;
 
   const std::string temporary = h5::temporary_name(path, MPI_COMM_NULL);
   try {
@@ -232,6 +315,12 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
                      a.reference_position.data());
     }
     {
+      const h5::Handle g = f.create_group("rank_local");
+      h5::write_rows(f, g, "sizes", block(a.local_sizes.size()), 1, a.local_sizes.data());
+      h5::write_rows(f, g, "ints", block(a.local_ints.size()), 1, a.local_ints.data());
+      h5::write_rows(f, g, "reals", block(a.local_reals.size()), 1, a.local_reals.data());
+    }
+    {
       const h5::Handle g = f.create_group("extras");
       std::vector<std::string> number_keys, string_keys, string_values;
       std::vector<double> number_values;
@@ -265,9 +354,9 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     const hid_t root = f.id();
     if (!H5Aexists(root, "format_version")) fail("no format_version attribute: not a polydem checkpoint");
     const std::int64_t version = h5::read_int_attribute(f, root, "format_version");
-    if (version != kCheckpointFormatVersion)
-      fail("format version " + std::to_string(version) + ", this polydem reads version " +
-           std::to_string(kCheckpointFormatVersion));
+    if (version < kCheckpointOldestReadVersion || version > kCheckpointFormatVersion)
+      fail("format version " + std::to_string(version) + ", this polydem reads versions " +
+           std::to_string(kCheckpointOldestReadVersion) + " to " + std::to_string(kCheckpointFormatVersion));
     const std::int64_t n = h5::read_int_attribute(f, root, "particles");
     if (expected_particles >= 0 && n != expected_particles)
       fail("holds " + std::to_string(n) + " particles, expected " + std::to_string(expected_particles));
@@ -355,6 +444,21 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       for (std::size_t k = 0; k < number_keys.size(); ++k) c.extras.numbers[number_keys[k]] = number_values[k];
       for (std::size_t k = 0; k < string_keys.size(); ++k) c.extras.strings[string_keys[k]] = string_values[k];
     }
+    if (version >= 3) {
+      const h5::Handle g = f.open_group("rank_local");
+      a.local_sizes = h5::read_int64s(f, g, "sizes", 1);
+      a.local_ints = h5::read_int64s(f, g, "ints", 1);
+      a.local_reals = h5::read_doubles(f, g, "reals", 1);
+      std::int64_t int_sum = 0, real_sum = 0;
+      for (std::size_t r = 0; r + 1 < a.local_sizes.size(); r += 2) {
+        int_sum += a.local_sizes[r];
+        real_sum += a.local_sizes[r + 1];
+      }
+      if ((!a.local_sizes.empty() && a.local_sizes.size() != 2 * static_cast<std::size_t>(c.ranks)) ||
+          int_sum != static_cast<std::int64_t>(a.local_ints.size()) ||
+          real_sum != static_cast<std::int64_t>(a.local_reals.size()))
+        fail("the /rank_local sizes do not match its data or the rank count");
+    }
     if (h5::read_int_attribute(f, root, "content_checksum") != a.checksum())
       fail("content checksum mismatch: the data are damaged");
 
@@ -387,6 +491,9 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     c.record_carrier = a.record_carrier;
     c.record_partner = a.record_partner;
     c.record_value = a.record_value;
+    c.local_sizes = a.local_sizes;
+    c.local_ints = a.local_ints;
+    c.local_reals = a.local_reals;
     return c;
   } catch (const std::runtime_error& e) {
     const std::string what = e.what();

@@ -13,16 +13,23 @@
 //!
 //! Several ranks: rank 0 writes the one file, with every rank's owned particles rank by rank
 //! (/particles/rank_counts says where each rank's run starts) and the tangential history as pair
-//! records (/records: carrier id, partner id, value; see core/pair_records.hpp), and no neighbor
-//! list. One-rank checkpoints keep the list (bitwise restart without a rebuild) and carry the
-//! records too, so they restart on several ranks as well.
+//! records (/records: carrier id, partner id, value; see core/pair_records.hpp), and no global
+//! neighbor list. Each rank's own contact state goes into /rank_local (format 3): its neighbor
+//! list and tangential history, its rebuild reference and its ghost send lists, so that a
+//! restart on the same decomposition gets the same particles, ghosts and lists on every rank and
+//! continues bitwise without a rebuild (a rebuild re-sorts the particles: another order of every
+//! sum). On another decomposition the lists are rebuilt from the records. One-rank checkpoints
+//! keep the list (bitwise restart without a rebuild) and carry the records too, so they restart
+//! on several ranks as well.
 //!
-//! Layout (format_version 2): root attributes format_version, ranks, particles (count), step, time,
+//! Layout (format_version 3; version 2, the same without /rank_local, is read too): root attributes format_version, ranks, particles (count), step, time,
 //! timestep, friction, box_lo, box_length, strain_rate, content_checksum; groups /particles
 //! (id, position, velocity, angular_velocity, force, torque, radius, mass, inertia, level,
 //! flags, rank_counts), /neighbor (offsets, neighbors, tangential_history, rank_levels;
 //! attributes method, levels, skin, cutoff_skin), /records (carrier, partner, value), /rebuild (reference_position; attributes box_lo, box_length, strain_rate, skin,
-//! max_cutoff, builds), /extras (number_keys, number_values, string_keys, string_values).
+//! max_cutoff, builds), /extras (number_keys, number_values, string_keys, string_values), /rank_local (sizes: two per writer
+//! rank, the lengths of its runs in ints and reals; ints, reals: the runs rank by rank, in the
+//! encoding of capture_rank_local in checkpoint.cpp).
 #include <array>
 #include <cstdint>
 #include <map>
@@ -35,7 +42,9 @@
 namespace polydem::app {
 
 //! Version of the layout above; a file of another version is refused.
-constexpr std::int64_t kCheckpointFormatVersion = 2;
+constexpr std::int64_t kCheckpointFormatVersion = 3;
+//! The oldest version still read (no /rank_local: a multi-rank one restarts with a rebuild).
+constexpr std::int64_t kCheckpointOldestReadVersion = 2;
 
 //! Stage and servo state that the driver saves and reads back; polydem's checkpoint code only
 //! stores it.
@@ -62,9 +71,18 @@ struct Checkpoint {
   //! The tangential history as pair records by global ids (host; 3 values per record).
   std::vector<GlobalId> record_carrier, record_partner;
   std::vector<double> record_value;
+  //! Several writer ranks: each one's contact state (list, history, rebuild reference, ghost
+  //! send lists) encoded as runs of ints and reals, rank by rank; `local_sizes` has the two run
+  //! lengths of each rank. Empty in one-rank checkpoints and in those of format 2.
+  std::vector<std::int64_t> local_sizes, local_ints;
+  std::vector<double> local_reals;
+  //! After distribution to the writer's decomposition: this rank's ghost send lists (with
+  //! `list`, `tangential_history` and `rebuild` decoded from its run).
+  std::vector<std::vector<int>> ghost_send_lists;
   //! Whether the stored neighbor list continues the run as it is (one rank wrote it and one
-  //! rank reads it); otherwise the lists are rebuilt from the records.
-  bool has_list() const { return ranks == 1 && list.count > 0; }
+  //! rank reads it, or each rank of the writer's decomposition reads its own); otherwise the
+  //! lists are rebuilt from the records.
+  bool has_list() const { return list.count > 0; }
 };
 
 //! The checkpoint of a running simulation (Views shared, not copied).
@@ -76,6 +94,15 @@ Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule&
 void capture_history_records(const SimulationState& state, const ContactModule& contacts,
                              std::vector<GlobalId>& carrier, std::vector<GlobalId>& partner,
                              std::vector<double>& value);
+
+//! This rank's contact state beyond its owned particles (neighbor list, tangential history,
+//! rebuild reference, ghost send lists), encoded for /rank_local.
+void capture_rank_local(const SimulationState& state, const ContactModule& contacts, std::vector<std::int64_t>& ints,
+                        std::vector<double>& reals);
+//! Decodes one rank's run of /rank_local into `c` (list, tangential_history, rebuild,
+//! ghost_send_lists). Throws std::runtime_error when the run is inconsistent.
+void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,
+                      Checkpoint& c);
 
 //! Writes `checkpoint` to `path` atomically (temporary file, fsync, rename). Throws
 //! std::runtime_error naming the file on failure; an earlier file at `path` is then intact.

@@ -136,7 +136,36 @@ Checkpoint distribute_checkpoint(const Checkpoint* on_root, const comm::Decompos
       for (int d = 0; d < 3; ++d) c.record_value.push_back(receive[k + 2 + static_cast<std::size_t>(d)]);
     }
   }
-  c.list = neighbor::NeighborList{};  // rebuilt from the records
+  c.list = neighbor::NeighborList{};  // rebuilt from the records, unless this rank's own state came
+  // The writer's decomposition, and each writer rank's own contact state stored: every rank
+  // takes its list, history, rebuild reference and ghost send lists back (no rebuild).
+  int has_local = root && same_ranks && !on_root->local_sizes.empty() ? 1 : 0;
+  MPI_Bcast(&has_local, 1, MPI_INT, 0, comm);
+  if (has_local) {
+    const std::size_t ranks = static_cast<std::size_t>(dec.ranks());
+    std::vector<int> int_counts(ranks, 0), int_displs(ranks, 0), real_counts(ranks, 0), real_displs(ranks, 0);
+    if (root) {
+      int int_at = 0, real_at = 0;
+      for (std::size_t r = 0; r < ranks; ++r) {
+        int_counts[r] = static_cast<int>(on_root->local_sizes[2 * r]);
+        real_counts[r] = static_cast<int>(on_root->local_sizes[2 * r + 1]);
+        int_displs[r] = int_at;
+        real_displs[r] = real_at;
+        int_at += int_counts[r];
+        real_at += real_counts[r];
+      }
+    }
+    int sizes[2] = {0, 0};
+    MPI_Scatter(int_counts.data(), 1, MPI_INT, &sizes[0], 1, MPI_INT, 0, comm);
+    MPI_Scatter(real_counts.data(), 1, MPI_INT, &sizes[1], 1, MPI_INT, 0, comm);
+    std::vector<std::int64_t> ints(static_cast<std::size_t>(sizes[0]));
+    std::vector<double> reals(static_cast<std::size_t>(sizes[1]));
+    MPI_Scatterv(root ? on_root->local_ints.data() : nullptr, int_counts.data(), int_displs.data(), MPI_INT64_T,
+                 ints.data(), sizes[0], MPI_INT64_T, 0, comm);
+    MPI_Scatterv(root ? on_root->local_reals.data() : nullptr, real_counts.data(), real_displs.data(), MPI_DOUBLE,
+                 reals.data(), sizes[1], MPI_DOUBLE, 0, comm);
+    adopt_rank_local(ints.data(), ints.size(), reals.data(), reals.size(), c);
+  }
   return c;
 }
 

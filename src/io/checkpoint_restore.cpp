@@ -45,6 +45,8 @@ void restore_contacts(const Checkpoint& c, ContactModule& contacts) {
     refuse("make the contact module with levels = " + std::to_string(c.neighbor_levels) +
            " (the count the checkpointed run used), not " + std::to_string(s.levels));
   contacts.restore(c.list, c.tangential_history, c.rebuild);
+  // Several ranks on the writer's decomposition: the ghosts the lists index, as they were.
+  if (c.ranks > 1) contacts.restore_ghosts(c.ghost_send_lists);
 }
 
 }  // namespace polydem::app

@@ -88,6 +88,14 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
     const std::vector<std::int64_t> count{static_cast<std::int64_t>(state.particles.size())};
     c.rank_counts = gather_vector(count, MPI_INT64_T, comm_);
     c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
+    std::vector<std::int64_t> local_ints;
+    std::vector<double> local_reals;
+    capture_rank_local(state, contacts, local_ints, local_reals);
+    const std::vector<std::int64_t> local_sizes{static_cast<std::int64_t>(local_ints.size()),
+                                                static_cast<std::int64_t>(local_reals.size())};
+    c.local_sizes = gather_vector(local_sizes, MPI_INT64_T, comm_);
+    c.local_ints = gather_vector(local_ints, MPI_INT64_T, comm_);
+    c.local_reals = gather_vector(local_reals, MPI_DOUBLE, comm_);
     const HostParticles all = comm::gather_particles(state.particles, comm_, false);
     int failed = 0;
     std::string why;
@@ -141,9 +149,9 @@ CheckpointOutput::CheckpointOutput(std::shared_ptr<CheckpointWriter> writer, std
 
 void CheckpointOutput::end_of_step(SimulationState& state) {
   if (state.step % interval_ != 0) return;
+  // The run goes on as it would without the checkpoint: a restart on this decomposition gets
+  // every rank's lists and ghosts back (/rank_local) and needs no rebuild.
   writer_->write(state, *contacts_, extras_ ? extras_(state) : CheckpointExtras{});
-  // Several ranks: no list in the file, so a restart rebuilds; the run does so too, here.
-  if (ranks_of(state.comm) > 1) contacts_->request_rebuild();
 }
 
 std::string latest_checkpoint(const std::string& directory) {

@@ -18,7 +18,8 @@ DumpOutput::DumpOutput(std::string directory, std::int64_t interval, std::vector
     : directory_(std::move(directory)), interval_(interval), fields_(std::move(fields)),
       contact_counts_(std::move(contact_counts)) {}
 
-void DumpOutput::setup(SimulationState& state) {
+// After the set-up force pass, so that the step-0 dump has its forces and torques.
+void DumpOutput::after_setup(SimulationState& state) {
   if (state.step == 0) write(state);  // later stages start where an earlier one wrote
 }
 

@@ -19,7 +19,7 @@ class DumpOutput : public StepModule {
   DumpOutput(std::string directory, std::int64_t interval, std::vector<std::string> fields,
              ContactCounter contact_counts);
   std::string name() const override { return "dump"; }
-  void setup(SimulationState& state) override;
+  void after_setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   StepReads reads_of_step(const SimulationState& state) const override {
     const bool write = (state.step + 1) % interval_ == 0;

@@ -229,7 +229,8 @@ void SnapshotOutput::write_once(const SimulationState& state) {
   writer_->write(state, contacts_->forces(), contacts_->contact_counts(state));
 }
 
-void SnapshotOutput::setup(SimulationState& state) {
+// After the set-up force pass: a stage's first snapshot has its forces and contact forces.
+void SnapshotOutput::after_setup(SimulationState& state) {
   if (strain_ && strain_interval_ > 0.0) {
     strain_mark_ = static_cast<long long>(std::floor(strain_(state) / strain_interval_ + 1e-9));
     write_once(state);  // the start of the strain series

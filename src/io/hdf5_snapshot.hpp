@@ -105,7 +105,7 @@ class SnapshotOutput : public StepModule {
                  std::shared_ptr<const ContactModule> contacts, StrainMeasure strain = {},
                  double strain_interval = 0.0);
   std::string name() const override { return "snapshot"; }
-  void setup(SimulationState& state) override;
+  void after_setup(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
   //! The snapshot's contacts are recomputed from the state (contact_records), velocities included.
   StepReads reads_of_step(const SimulationState& state) const override;

@@ -1,5 +1,6 @@
 #include "io/time_series_file.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -76,18 +77,25 @@ void TimeSeriesFile::write() {
   last_write_ = std::chrono::steady_clock::now();
 }
 
-std::vector<std::string> csv_rows_up_to(const std::string& path, int step_column, std::int64_t max_step) {
+std::vector<std::string> csv_rows_up_to(const std::string& path, const RowsToKeep& keep) {
   std::vector<std::string> rows;
   std::ifstream in(path);
   std::string line;
   if (!std::getline(in, line)) return rows;  // header (or nothing)
+  const int last_column = std::max(keep.step_column, keep.stage_column);
   while (std::getline(in, line)) {
     std::istringstream fields(line);
-    std::string field;
-    for (int c = 0; c <= step_column && std::getline(fields, field, ','); ++c) {
-    }
+    std::vector<std::string> field;
+    std::string f;
+    for (int c = 0; c <= last_column && std::getline(fields, f, ','); ++c) field.push_back(f);
     try {
-      if (std::stoll(field) <= max_step) rows.push_back(line);
+      if (static_cast<int>(field.size()) <= last_column) continue;  // cut short by a crash mid-write
+      const std::int64_t step = std::stoll(field[static_cast<std::size_t>(keep.step_column)]);
+      bool kept = step < keep.max_step;
+      if (step == keep.max_step)
+        kept = keep.stage_column < 0 ||
+               std::stod(field[static_cast<std::size_t>(keep.stage_column)]) <= static_cast<double>(keep.max_stage);
+      if (kept) rows.push_back(line);
     } catch (const std::exception&) {
       // a line cut short by a crash mid-write: dropped
     }
@@ -95,13 +103,13 @@ std::vector<std::string> csv_rows_up_to(const std::string& path, int step_column
   return rows;
 }
 
-void truncate_csv_after_step(const std::string& path, int step_column, std::int64_t max_step) {
+void truncate_csv_after_step(const std::string& path, const RowsToKeep& keep) {
   std::string header;
   {
     std::ifstream in(path);
     if (!std::getline(in, header)) return;
   }
-  const std::vector<std::string> rows = csv_rows_up_to(path, step_column, max_step);
+  const std::vector<std::string> rows = csv_rows_up_to(path, keep);
   AtomicFile file(path);
   file.stream() << header << "\n";
   for (const std::string& row : rows) file.stream() << row << "\n";

@@ -42,13 +42,23 @@ class TimeSeriesFile {
   std::chrono::steady_clock::time_point last_write_;
 };
 
-//! Lines of the CSV file `path` after its header whose integer column `step_column` is at most
-//! `max_step` (a restart drops what the interrupted run wrote after its checkpoint). A missing
-//! file gives none.
-std::vector<std::string> csv_rows_up_to(const std::string& path, int step_column, std::int64_t max_step);
+//! Which rows a run continued at step `max_step` keeps: those of earlier steps, and those of that
+//! step whose integer column `stage_column` (1-based stage numbers) is at most `max_stage`. A
+//! stage boundary has rows of two stages at one step (the end of one, the start of the next);
+//! the continued run writes those of the stages after `max_stage` again. stage_column < 0: every
+//! row of that step is kept.
+struct RowsToKeep {
+  int step_column = 0;
+  std::int64_t max_step = 0;
+  int stage_column = -1;
+  std::int64_t max_stage = 0;
+};
 
-//! Rewrites the CSV file `path` atomically with its header and the rows whose integer column
-//! `step_column` is at most `max_step` (what a run continued from a checkpoint at that step keeps).
-void truncate_csv_after_step(const std::string& path, int step_column, std::int64_t max_step);
+//! Lines of the CSV file `path` after its header that `keep` keeps (a restart drops what the
+//! interrupted run wrote after its checkpoint). A missing file gives none.
+std::vector<std::string> csv_rows_up_to(const std::string& path, const RowsToKeep& keep);
+
+//! Rewrites the CSV file `path` atomically with its header and the rows that `keep` keeps.
+void truncate_csv_after_step(const std::string& path, const RowsToKeep& keep);
 
 }  // namespace polydem::app

@@ -121,11 +121,33 @@ void ContactModule::restore_records(const PairRecords& records) {
   built_ = true;  // levels were printed by the run being continued
 }
 
+void ContactModule::restore_ghosts(std::vector<std::vector<int>> send_lists) {
+  ghost_lists_ = std::move(send_lists);
+  pending_ghosts_ = true;
+}
+
+void ContactModule::exchange_restored_ghosts(SimulationState& state) {
+  if (!pending_ghosts_) return;
+  pending_ghosts_ = false;
+  if (exchange_) exchange_->restore_borders(state.particles, state.box, ghost_lists_);
+  ghost_lists_.clear();
+}
+
+void ContactModule::resume(SimulationState& state) { exchange_restored_ghosts(state); }
+
 void ContactModule::setup(SimulationState& state) {
+  exchange_restored_ghosts(state);
   // Also a rebuild asked for (records of a restart): later modules' set-up sees the contacts.
   bool rebuild_now = !built_ || rebuild_requested_;
   if (exchange_) rebuild_now = any_rank(exchange_->comm(), rebuild_now);
-  if (rebuild_now) rebuild(state);
+  if (rebuild_now) {
+    rebuild(state);
+  } else if (exchange_) {
+    // The set-up pass sees the ghosts' owners as they are now (full-step velocities), as one
+    // rank sees its particles and as a restart from a stage-end checkpoint sees them; the last
+    // step's exchange left them half a kick behind.
+    exchange_->forward(state.particles);
+  }
 }
 
 void ContactModule::pre_force(SimulationState& state) {

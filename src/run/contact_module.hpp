@@ -45,6 +45,7 @@ class ContactModule : public StepModule {
   void pre_force(SimulationState& state) override;
   void compute_forces(SimulationState& state, ForcePass pass) override;
   void end_of_step(SimulationState& state) override;
+  void resume(SimulationState& state) override;
   StepReads reads_of_step(const SimulationState& state) const override;
 
   //! Run on several ranks: migration, ghosts and reverse forces through `exchange` at every
@@ -79,6 +80,11 @@ class ContactModule : public StepModule {
   //! rebuild exactly as the saved run would have, and setup() builds nothing.
   void restore(const neighbor::NeighborList& list, const physics::SlotVectorView& history,
                const neighbor::RebuildReference& reference);
+  //! With restore() on several ranks: the ghost send lists of the run being continued (its
+  //! checkpoint, on the same decomposition). The ghosts are exchanged along them at the next
+  //! setup() or resume(), before anything reads them: the same ghosts in the same order, so the
+  //! lists stay valid and no rebuild is taken (a bitwise continuation).
+  void restore_ghosts(std::vector<std::vector<int>> send_lists);
   //! Continue from saved pair records instead (a restart on several ranks, or on another rank
   //! count): the next pre_force rebuilds the lists and every pair takes its history from them.
   //! `records` carriers are indices of the owned particles of the state being continued.
@@ -93,6 +99,8 @@ class ContactModule : public StepModule {
 
  private:
   void rebuild(SimulationState& state);
+  //! The ghosts of restore_ghosts(), if pending.
+  void exchange_restored_ghosts(SimulationState& state);
 
   ContactSettings settings_;
   std::unique_ptr<neighbor::NeighborSearch> search_;
@@ -103,6 +111,8 @@ class ContactModule : public StepModule {
   bool rebuild_requested_ = false;
   bool pending_records_ = false;  //!< restore_records() was called: rebuild from records_
   PairRecords records_;
+  bool pending_ghosts_ = false;  //!< restore_ghosts() was called: exchange along ghost_lists_
+  std::vector<std::vector<int>> ghost_lists_;
   PhaseTimes times_;
 };
 
