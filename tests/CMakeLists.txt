@@ -132,6 +132,11 @@ add_test(NAME cli_restart COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_restart.s
                                   $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
 
+# The fault campaign, short for CI (2 SIGKILLs per rank count); by hand: FAULT_KILLS=50.
+add_test(NAME fault_campaign COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_campaign.sh
+         $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(fault_campaign PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1;FAULT_KILLS=2"
+                     PROCESSORS 2 TIMEOUT 900)
 add_test(NAME cli_step_zero COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_step_zero.sh
          $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_step_zero PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" TIMEOUT 300)
