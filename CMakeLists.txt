@@ -110,6 +110,9 @@ add_library(polydem_lib
   src/app/config.cpp
   src/app/cli.cpp
   src/app/driver.cpp
+  src/app/deck_record.cpp
+  src/app/run_checks.cpp
+  src/app/run_directory.cpp
   src/app/signals.cpp
 )
 set_target_properties(polydem_lib PROPERTIES OUTPUT_NAME polydem)

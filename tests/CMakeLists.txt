@@ -136,6 +136,17 @@ add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_inp
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
 
+# A run directory belongs to one run: run.toml, --overwrite, the restart's identity and deck checks.
+add_test(NAME cli_run_directory COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_run_directory.sh
+                                        $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_run_directory PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
+
+# The start's checks before any write, the same under --check (one part on 3 ranks), and the
+# sample's warnings.
+add_test(NAME cli_preflight COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_preflight.sh
+                                    $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(cli_preflight PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" PROCESSORS 2)
+
 # The environment of the discovered gtest cases. A TEST_INCLUDE_FILES entry runs after the
 # discovery scripts that gtest_discover_tests appended before it, where each target's list of
 # discovered names is in <target>_TESTS; set_tests_properties there takes the list value intact.

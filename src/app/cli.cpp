@@ -16,7 +16,12 @@ std::optional<CliOptions> parse_command_line(int argc, char** argv, int& exit_co
                  "override an input key, e.g. --set sample.particles=500 --set stage.2.steps=100")
       ->take_all()->allow_extra_args(false);
   cli.add_option("--threads", options.threads, "host threads (OpenMP backend)")->check(CLI::Range(1, 4096));
-  cli.add_flag("--check", options.check_only, "validate the input deck and exit");
+  cli.add_flag("--check", options.check_only,
+               "run every check of the start (deck, run directory, sample or checkpoint, box, decomposition for "
+               "this rank count, time step, overlaps) without writing anything, and exit");
+  cli.add_flag("--overwrite", options.overwrite,
+               "a fresh run into a directory holding an earlier run's outputs: remove them first (polydem's "
+               "outputs only)");
   cli.add_option("--restart", options.restart,
                  "continue from a checkpoint file, or from the newest checkpoint in an output directory")
       ->check(CLI::ExistingPath);

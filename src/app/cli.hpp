@@ -1,5 +1,6 @@
 #pragma once
-//! Command line: polydem INPUT.toml [--set key=value ...] [--threads N] [--check] [--help] [--version]
+//! Command line: polydem INPUT.toml [--set key=value ...] [--threads N] [--check] [--restart DIR_OR_FILE]
+//! [--overwrite] [--help] [--version]
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,6 +13,7 @@ struct CliOptions {
   int threads = 0;                     //!< 0: Kokkos default (OMP_NUM_THREADS or all cores)
   bool check_only = false;             //!< validate the input and stop
   std::string restart;                 //!< checkpoint file or output directory to continue from
+  bool overwrite = false;              //!< a fresh run may remove an earlier run's outputs first
 };
 
 //! Parses argv. Returns nullopt when the program should exit with `exit_code` (help, version,

@@ -11,10 +11,17 @@ namespace polydem::app {
 
 namespace {
 
-void read_material(TableReader t, MaterialConfig& m) {
+//! `masses_from_file`: [sample] file gives every particle's mass, so density is optional.
+void read_material(TableReader t, MaterialConfig& m, bool masses_from_file) {
   m.shear_modulus = t.real("shear_modulus", RealRange::open(0.0, 1e13), "Pa");
   m.poisson_ratio = t.real("poisson_ratio", RealRange{-1.0, 0.5, false, false}, m.poisson_ratio);
-  m.density = t.real("density", RealRange::open(0.0, 1e6), "kg/m^3");
+  if (masses_from_file) {
+    const std::optional<double> density = t.optional_real("density", RealRange::open(0.0, 1e6), "kg/m^3");
+    m.density_given = density.has_value();
+    if (density) m.density = *density;
+  } else {
+    m.density = t.real("density", RealRange::open(0.0, 1e6), "kg/m^3");
+  }
   m.friction = t.real("friction", RealRange::closed(0.0, 10.0), m.friction);
   m.restitution = t.real("restitution", RealRange{0.0, 1.0, false, true}, m.restitution);
   m.tangential_damping = t.real("tangential_damping", RealRange::closed(0.0, 100.0), m.tangential_damping);
@@ -175,8 +182,9 @@ RunConfig read_config(InputDocument& document) {
     config.check_interval = run->integer("check_interval", IntRange{1, INT64_MAX / 2}, config.check_interval);
     run->finish();
   }
-  read_material(root.table("material"), config.material);
-  read_sample(root.table("sample"), config.sample);
+  TableReader sample = root.table("sample");
+  read_material(root.table("material"), config.material, sample.has("file"));
+  read_sample(sample, config.sample);
   if (auto neighbor = root.optional_table("neighbor")) read_neighbor(*neighbor, config.neighbor);
   if (auto domain = root.optional_table("domain")) read_domain(*domain, config.domain);
   const std::size_t stages = root.array_size("stage");

@@ -17,6 +17,9 @@ struct MaterialConfig {
   double shear_modulus = 29e9;  //!< G (Pa)
   double poisson_ratio = 0.2;   //!< ν
   double density = 2650.0;      //!< ρ (kg/m^3)
+  //! false: [sample] file gives the masses and the deck no density; the driver then takes the
+  //! file's (Σ m / Σ V) before the run
+  bool density_given = true;
   double friction = 0.3;        //!< Coulomb μ (stages may override)
   double restitution = 0.5;     //!< normal coefficient of restitution e
   double tangential_damping = 0.0;  //!< x_γt: η_t = x_γt η_n (LAMMPS mindlin's x_gamma_t)

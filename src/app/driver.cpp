@@ -3,12 +3,19 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "analysis/diagnostics.hpp"
 #include "analysis/distributions.hpp"
 #include "analysis/thermo.hpp"
+#include "app/deck_record.hpp"
+#include "app/run_checks.hpp"
+#include "app/run_directory.hpp"
 #include "app/signals.hpp"
 #include "comm/distribute.hpp"
 #include "core/fenced_clock.hpp"
@@ -30,9 +37,13 @@
 namespace polydem::app {
 
 // A run in five phases, each a function below, in the order run_simulation() calls them:
-// 1. check the deck, the sample or checkpoint and the decomposition (before any output);
-// 2. prepare the state: output directory, initial.data, the particles dealt to the ranks;
-// 3. assemble what outlives a stage: the contact module (a checkpoint's contacts restored), writers;
+// 1. check the deck, the run directory, the sample or checkpoint (against the deck), the box, the
+//    decomposition, the time step and the initial overlaps, and make the contact module (a
+//    checkpoint's contacts restored): everything that can fail on input, before any output;
+//    `--check` runs this phase alone (check_simulation);
+// 2. prepare the state: output directory (--overwrite's clearing, run.toml), initial.data, the
+//    particles dealt to the ranks;
+// 3. assemble what outlives a stage: the writers;
 // 4. run each stage: its loading module and outputs, the loop, its report;
 // 5. finish: final.data, or the state at a safety stop.
 namespace {
@@ -57,6 +68,43 @@ void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes
 }
 
 // --- 1. Check ------------------------------------------------------------------------------------
+
+void broadcast_string(std::string& s) {
+  int n = static_cast<int>(s.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  s.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(s.data(), n, MPI_CHAR, 0, MPI_COMM_WORLD);
+}
+
+//! Runs `f` on rank 0 only; what it throws is thrown on every rank (std::invalid_argument as
+//! such, anything else as std::runtime_error), so that no rank waits for one that failed.
+template <class F>
+void on_root(int rank, F&& f) {
+  int kind = 0;
+  std::string why;
+  if (rank == 0) {
+    try {
+      f();
+    } catch (const std::invalid_argument& e) {
+      kind = 1;
+      why = e.what();
+    } catch (const std::exception& e) {
+      kind = 2;
+      why = e.what();
+    }
+  }
+  MPI_Bcast(&kind, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  if (kind == 0) return;
+  broadcast_string(why);
+  if (kind == 1) throw std::invalid_argument(why);
+  throw std::runtime_error(why);
+}
+
+std::string fmt(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
 
 //! The deck's settings that depend on the rank count (the same check on every rank).
 void check_deck_for_ranks(const RunConfig& config, int ranks) {
@@ -87,8 +135,24 @@ InitialState make_initial_state(const RunConfig& config) {
     GeneratedSample g = generate_random_cloud(config.sample, config.material.density);
     s.box = g.box;
     s.particles = std::move(g.particles);
+    std::vector<double> diameters;
+    for (double r : s.particles.radius) diameters.push_back(2.0 * r);
+    const SizeRatioReach reach = size_ratio_reach(config.sample, diameters);
+    if (!reach.reached)
+      std::printf("WARNING: [sample] size ratio %g requested, d_max/d_min = %.3g realised with %lld particles: the "
+                  "largest sizes (above %g d_max) appear from about %lld particles of this psd on\n",
+                  reach.requested, reach.realised, static_cast<long long>(s.particles.size()), kLargestSizes,
+                  static_cast<long long>(reach.particles_needed));
   }
   return s;
+}
+
+//! Δt = 0.1 sqrt(m_min / K_max) for the deck's material and these particles.
+double automatic_timestep(const RunConfig& config, const HostParticles& p) {
+  const physics::ElasticMaterial material{config.material.shear_modulus, config.material.poisson_ratio};
+  const double m_min = *std::min_element(p.mass.begin(), p.mass.end());
+  const double r_max = *std::max_element(p.radius.begin(), p.radius.end());
+  return physics::automatic_timestep(material, m_min, r_max);
 }
 
 double choose_timestep(const RunConfig& config, const HostParticles& p) {
@@ -101,6 +165,12 @@ double choose_timestep(const RunConfig& config, const HostParticles& p) {
                 automatic, m_min, physics::max_normal_stiffness(material, r_max));
     return automatic;
   }
+  const double limit = stable_timestep_limit(automatic);
+  if (*config.timestep > limit)
+    throw std::invalid_argument(config.input_file + ": [run] timestep = " + fmt(*config.timestep) +
+                                " s is above the stable limit " + fmt(limit) + " s (sqrt(m_min / K_max), ten times "
+                                "the automatic value " + fmt(automatic) + " s): the run would blow up; allowed "
+                                "0 < timestep <= " + fmt(limit) + " s, or \"auto\"");
   if (*config.timestep > automatic)
     std::printf("WARNING: [run] timestep = %.6e s exceeds the automatic (stable) value %.6e s\n",
                 *config.timestep, automatic);
@@ -114,6 +184,7 @@ struct RunStart {
   std::optional<Checkpoint> checkpoint;
   InitialState initial;
   double timestep = 0.0;
+  std::string checkpoint_path;  //!< a restart's checkpoint file
 };
 
 //! A restart: rank 0 reads the file; on several ranks it deals the state out (distribute_checkpoint).
@@ -145,6 +216,7 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
   }
   start.initial.box = checkpoint->state.box;
   start.timestep = checkpoint->state.timestep;
+  start.checkpoint_path = path;
   std::printf("restart from %s at step %lld (dt = %.6e s), written on %d rank(s)%s\n", path.c_str(),
               static_cast<long long>(checkpoint->state.step), start.timestep, checkpoint->ranks,
               checkpoint->has_list() ? "" : ": lists rebuilt from the pair records");
@@ -154,11 +226,11 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
 //! A fresh run: the sample is made (or read) on rank 0 only, and dealt out in prepare_output().
 RunStart make_sample(const RunConfig& config, int rank) {
   RunStart start;
-  if (rank == 0) start.initial = make_initial_state(config);
+  on_root(rank, [&] { start.initial = make_initial_state(config); });
   long long count = static_cast<long long>(start.initial.particles.size());
   MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
-  if (count == 0) throw std::runtime_error("the sample has no particles");
-  if (rank == 0) start.timestep = choose_timestep(config, start.initial.particles);
+  if (count == 0) throw std::invalid_argument(config.input_file + ": [sample]: the sample has no particles");
+  on_root(rank, [&] { start.timestep = choose_timestep(config, start.initial.particles); });
   MPI_Bcast(&start.timestep, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   MPI_Bcast(&start.initial.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0,
             MPI_COMM_WORLD);
@@ -173,14 +245,215 @@ SizeStatistics sample_sizes(const HostParticles& on_root, int rank) {
   return sizes;
 }
 
+//! A list of file names for a message: the first few, then how many more.
+std::string some_of(const std::vector<std::string>& names) {
+  std::string s;
+  for (std::size_t k = 0; k < names.size() && k < 6; ++k) s += (k ? ", " : "") + names[k];
+  if (names.size() > 6) s += " and " + std::to_string(names.size() - 6) + " more";
+  return s;
+}
+
+//! The run directory: a fresh run's must hold no polydem output (or --overwrite clears them in
+//! phase 2); a restart's run id, when the directory has one, must be the checkpoint's.
+//! Rank 0 only. Fills `identity` (what phase 2 writes to run.toml, if `write`) and `to_remove`.
+void check_directory(const RunConfig& config, const RunStart& start, bool overwrite, RunIdentity& identity,
+                     bool& write, std::vector<std::string>& to_remove) {
+  const std::string& dir = config.output.directory;
+  const std::vector<std::string> outputs = polydem_outputs(dir);
+  if (!start.checkpoint) {
+    if (!outputs.empty() && !overwrite)
+      throw std::runtime_error(config.input_file + ": [output] directory = \"" + dir + "\" holds the outputs of an "
+                               "earlier run (" + some_of(outputs) + "); a run directory belongs to one run: run with "
+                               "--overwrite to remove them (polydem's outputs only; other files stay), choose "
+                               "another directory, or continue that run with --restart " + dir);
+    if (overwrite) to_remove = outputs;
+    identity.run_id = new_run_id();
+    write = true;
+    return;
+  }
+  const auto& strings = start.checkpoint->extras.strings;
+  const auto own = strings.find("run_id");
+  const std::optional<RunIdentity> existing = read_run_identity(dir);
+  if (existing) {
+    if (own == strings.end())
+      throw std::runtime_error("restart: checkpoint '" + start.checkpoint_path + "' records no run id (written by "
+                               "an earlier polydem), and [output] directory \"" + dir + "\" belongs to run " +
+                               existing->run_id + " (" + kRunIdentityFile + "): continue it into another directory");
+    if (own->second != existing->run_id)
+      throw std::runtime_error("restart: checkpoint '" + start.checkpoint_path + "' belongs to run " + own->second +
+                               ", [output] directory \"" + dir + "\" to run " + existing->run_id + " (" +
+                               kRunIdentityFile + "): its outputs would mix two runs; restart into another "
+                               "(or an empty) directory, or that run's own checkpoint");
+    identity = *existing;
+    write = false;
+    return;
+  }
+  // No identity yet: a new branch of the checkpoint's run (an empty directory), or a directory of
+  // an earlier polydem. The directory takes the checkpoint's run id.
+  identity.run_id = own != strings.end() ? own->second : new_run_id();
+  write = true;
+  if (!outputs.empty())
+    std::printf("restart: [output] directory \"%s\" records no run identity (%s missing: an earlier polydem); "
+                "not checked\n", dir.c_str(), kRunIdentityFile);
+}
+
+//! The deck against the checkpoint (one line per difference; refused ones throw).
+void review_restart(const RunConfig& config, const RunStart& start, std::size_t particles) {
+  const Checkpoint& c = *start.checkpoint;
+  CheckpointPosition at;
+  at.stage = static_cast<std::size_t>(c.extras.numbers.at("stage"));
+  at.stage_complete = c.extras.numbers.count("stage_complete") && c.extras.numbers.at("stage_complete") != 0.0;
+  at.timestep = c.state.timestep;
+  at.friction = c.friction;
+  at.particles = static_cast<long long>(particles);
+  const DeckReview review = review_restart_deck(config, c.extras.strings, at);
+  if (!review.lines.empty()) {
+    std::printf("restart: the deck against checkpoint %s:\n", start.checkpoint_path.c_str());
+    for (const std::string& line : review.lines) std::printf("  %s\n", line.c_str());
+  }
+  if (!review.refused.empty()) {
+    std::string why = config.input_file + ": restart from '" + start.checkpoint_path + "': the deck asks for what the "
+                      "checkpoint cannot honour:";
+    for (const std::string& line : review.refused) why += "\n  " + line;
+    throw std::invalid_argument(why);
+  }
+  // The time step continues: it must still be stable for the deck's material.
+  const double automatic = automatic_timestep(config, start.initial.particles);
+  const double limit = stable_timestep_limit(automatic);
+  if (c.state.timestep > limit)
+    throw std::invalid_argument(config.input_file + ": restart: the checkpoint's time step " + fmt(c.state.timestep) +
+                                " s is above the stable limit " + fmt(limit) + " s of the deck's [material] (ten "
+                                "times its automatic value " + fmt(automatic) + " s)");
+}
+
+//! The density of the deck against the masses of the particles: left out with a sample file, it
+//! is the file's (Σ m / Σ V); given, a disagreement with the file's masses is a warning.
+void resolve_density(RunConfig& config, const RunStart& start, int rank) {
+  double density = config.material.density;
+  if (rank == 0 && !config.material.density_given) {
+    density = mass_density(start.initial.particles);
+    std::printf("material: density %.6g kg/m^3, from the masses of the sample (the deck gives none)\n", density);
+  } else if (rank == 0 && !start.checkpoint && !config.sample.file.empty()) {
+    const double off = largest_density_difference(start.initial.particles, config.material.density);
+    if (off > 1e-6)
+      std::printf("WARNING: [material] density = %g kg/m^3 disagrees with the masses of [sample] file \"%s\" (by up "
+                  "to %.3g relative; their density is %.6g kg/m^3): the masses are the file's, the deck's density "
+                  "sets the inertial numbers only; leave [material] density out to take the file's\n",
+                  config.material.density, config.sample.file.c_str(), off, mass_density(start.initial.particles));
+  }
+  MPI_Bcast(&density, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  config.material.density = density;
+}
+
+//! The box against the largest cut-off (2 r_max + skin), the subdomains against the largest ghost
+//! halo (the same), as the first neighbor build and ghost exchange will check them.
+void check_box(const RunConfig& config, const PeriodicBox& box, const SizeStatistics& sizes, double skin,
+               const comm::Decomposition& decomposition) {
+  const double cutoff = sizes.d_max + skin;
+  static const char* axis = "xyz";
+  for (int d = 0; d < 3; ++d)
+    if (box.length[d] < 2.0 * cutoff)
+      throw std::invalid_argument(
+          config.input_file + ": [sample]: the box side " + fmt(box.length[d]) + " m along " + axis[d] +
+          " is under twice the largest cut-off " + fmt(cutoff) + " m (d_max " + fmt(sizes.d_max) + " m + skin " +
+          fmt(skin) + " m): the largest particle is too large for the periodic box; use more particles ([sample] "
+          "particles) or a smaller [neighbor] skin");
+  decomposition.require_fits(box, cutoff);
+}
+
+//! The overlaps of the starting configuration against [run] max_overlap (the run's safety check
+//! would stop it at its first check).
+void check_overlaps(const RunConfig& config, const RunStart& start) {
+  const WorstOverlap w = worst_overlap(start.initial.box, start.initial.particles);
+  if (w.ratio > config.max_overlap) {
+    const std::string source = start.checkpoint ? "checkpoint '" + start.checkpoint_path + "'"
+                               : config.sample.file.empty() ? std::string("the generated sample")
+                                                            : "[sample] file \"" + config.sample.file + "\"";
+    throw std::invalid_argument(config.input_file + ": " + source + ": particles id " + std::to_string(w.id_i) +
+                                " and id " + std::to_string(w.id_j) + " overlap by " + fmt(w.overlap) + " m, " +
+                                fmt(w.ratio) + " of the smaller radius, above [run] max_overlap = " +
+                                fmt(config.max_overlap) + " (the worst pair; allowed 0 < max_overlap <= 1)");
+  }
+}
+
+//! Everything phase 1 establishes, for the later phases (--check stops after it).
+struct CheckedStart {
+  RunConfig config;  //!< the deck, with the density resolved (resolve_density)
+  RunStart start;
+  std::optional<comm::Decomposition> decomposition;
+  SizeStatistics sizes;
+  std::size_t sample_size = 0;  //!< rank 0: the whole sample's; elsewhere 0
+  std::shared_ptr<ContactModule> contacts;
+  RunIdentity identity;            //!< rank 0
+  bool write_identity = false;     //!< rank 0: phase 2 writes run.toml
+  std::vector<std::string> to_remove;  //!< rank 0: --overwrite
+};
+
+std::shared_ptr<ContactModule> make_contacts(const RunConfig& config, double d_min, const Checkpoint* checkpoint,
+                                             const comm::Decomposition& decomposition);
+
+//! Phase 1: every check, on every rank alike; nothing is written.
+CheckedStart check_start(const RunConfig& deck, const std::string& restart, bool overwrite, int rank, int ranks) {
+  CheckedStart c;
+  c.config = deck;
+  RunConfig& config = c.config;
+  check_deck_for_ranks(config, ranks);
+  if (overwrite && !restart.empty())
+    throw std::invalid_argument("--overwrite clears [output] directory for a fresh run; a --restart continues the "
+                                "run of its directory: give one or the other");
+  if (restart.empty()) on_root(rank, [&] { check_directory(config, c.start, overwrite, c.identity, c.write_identity, c.to_remove); });
+  c.start = restart.empty() ? make_sample(config, rank) : read_restart(config, restart, rank, ranks);
+  RunStart& start = c.start;
+  resolve_density(config, start, rank);
+  if (start.checkpoint) {
+    on_root(rank, [&] {
+      check_directory(config, start, overwrite, c.identity, c.write_identity, c.to_remove);
+      review_restart(config, start, start.initial.particles.size());
+    });
+  }
+  c.decomposition.emplace(MPI_COMM_WORLD, config.domain.grid, start.initial.box);
+  c.sizes = sample_sizes(start.initial.particles, rank);
+  c.sample_size = start.initial.particles.size();
+  const double skin = start.checkpoint ? start.checkpoint->skin : config.neighbor.skin * c.sizes.d_min;
+  check_box(config, start.initial.box, c.sizes, skin, *c.decomposition);
+  on_root(rank, [&] { check_overlaps(config, start); });
+  const Checkpoint* checkpoint = start.checkpoint ? &*start.checkpoint : nullptr;
+  c.contacts = make_contacts(config, c.sizes.d_min, checkpoint, *c.decomposition);
+  if (rank == 0) {
+    c.identity.deck = config.input_file;
+    c.identity.deck_hash = deck_hash(config);
+    const HostParticles& p = start.initial.particles;
+    std::string bytes;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      bytes.append(reinterpret_cast<const char*>(&p.id[i]), sizeof(GlobalId));
+      bytes.append(reinterpret_cast<const char*>(&p.radius[i]), sizeof(double));
+      bytes.append(reinterpret_cast<const char*>(&p.mass[i]), sizeof(double));
+      bytes.append(reinterpret_cast<const char*>(p.position[i].data()), 3 * sizeof(double));
+    }
+    if (c.identity.sample_hash.empty()) c.identity.sample_hash = fnv1a_hex(bytes.data(), bytes.size());
+    if (c.identity.particles == 0) c.identity.particles = static_cast<std::int64_t>(p.size());
+  }
+  return c;
+}
+
 // --- 2. Prepare the state ------------------------------------------------------------------------
 
 //! Inputs are valid and the sample exists: only now is the output directory touched. Writes
 //! initial.data for a fresh run and deals a fresh sample out to the ranks. Returns the directory.
-std::filesystem::path prepare_output(const RunConfig& config, RunStart& start, const comm::Decomposition& decomposition,
-                                     int rank, int ranks) {
+std::filesystem::path prepare_output(const RunConfig& config, CheckedStart& checked, int rank, int ranks) {
+  RunStart& start = checked.start;
+  const comm::Decomposition& decomposition = *checked.decomposition;
   const std::filesystem::path out_dir(config.output.directory);
-  std::filesystem::create_directories(out_dir);
+  if (rank == 0) {
+    if (!checked.to_remove.empty()) {
+      remove_outputs(out_dir.string(), checked.to_remove);
+      std::printf("--overwrite: removed %zu output(s) of an earlier run from %s/\n", checked.to_remove.size(),
+                  out_dir.string().c_str());
+    }
+    std::filesystem::create_directories(out_dir);
+    if (checked.write_identity) write_run_identity(out_dir.string(), checked.identity);
+  }
+  if (ranks > 1) MPI_Barrier(MPI_COMM_WORLD);  // the directory exists before any rank writes into it
   InitialState& initial = start.initial;
   if (!start.checkpoint && rank == 0)
     write_lammps_data((out_dir / "initial.data").string(), initial.box, initial.particles,
@@ -250,6 +523,8 @@ void print_sample(std::size_t sample_size, const SizeStatistics& sizes) {
 //! The writers of the run, shared by its stages.
 struct RunOutputs {
   std::filesystem::path directory;
+  //! What every checkpoint carries besides the stage's state: the run id and the deck's values.
+  std::map<std::string, std::string> identity;
   std::string thermo_csv;
   std::shared_ptr<DumpOutput> dump;           //!< [output] dump > 0 only
   std::shared_ptr<TimeSeriesFile> series;     //!< rank 0 only
@@ -260,9 +535,11 @@ struct RunOutputs {
 //! Time series and distributions: a fresh run replaces an earlier run's; a restart keeps the rows
 //! up to its checkpoint's step (what the interrupted run wrote after it is dropped).
 RunOutputs open_outputs(const RunConfig& config, const std::filesystem::path& out_dir, const Checkpoint* checkpoint,
-                        const std::shared_ptr<ContactModule>& contacts, int rank) {
+                        const std::shared_ptr<ContactModule>& contacts, const std::string& run_id, int rank) {
   RunOutputs o;
   o.directory = out_dir;
+  o.identity["run_id"] = run_id;
+  record_deck(config, o.identity);
   o.thermo_csv = (out_dir / "thermo.csv").string();
   if (config.output.dump_interval > 0)
     o.dump = std::make_shared<DumpOutput>(out_dir.string(), config.output.dump_interval, config.output.dump_fields,
@@ -410,8 +687,9 @@ CheckpointOutput::ExtrasSource add_stage_outputs(const RunConfig& config, const 
       simulation.add_module(std::make_shared<SnapshotOutput>(outputs.snapshots, config.output.snapshot_interval,
                                                              contacts, strain, config.output.snapshot_strain));
   }
-  const auto extras = [at, stage_module = loading.module()](const SimulationState&) {
+  const auto extras = [at, stage_module = loading.module(), identity = outputs.identity](const SimulationState&) {
     CheckpointExtras e;
+    e.strings = identity;
     e.numbers["stage"] = static_cast<double>(at.s);
     e.numbers["stage_first_step"] = static_cast<double>(at.first_step);
     e.numbers["stage_length_x"] = at.reference.length[0];
@@ -463,6 +741,7 @@ void report_stage_end(const RunConfig& config, const StageConfig& stage, const L
 void write_stage_checkpoint(std::size_t s, const RunOutputs& outputs, const Simulation& simulation,
                             const ContactModule& contacts) {
   CheckpointExtras e;
+  e.strings = outputs.identity;
   e.numbers["stage"] = static_cast<double>(s);
   e.numbers["stage_first_step"] = static_cast<double>(simulation.state().step);
   e.numbers["stage_complete"] = 1.0;
@@ -537,7 +816,7 @@ void keep_stopped_state(const RunOutputs& outputs, Simulation& simulation, int r
 //! The stages from the first one to run (0 for a fresh run; a checkpoint's own stage, or the one
 //! after it for a stage-end checkpoint) to the last one or an early stop.
 void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const SizeStatistics& sizes,
-                const RunOutputs& outputs, int rank, Simulation& simulation,
+                const RunOutputs& outputs, int rank, int ranks, double automatic, Simulation& simulation,
                 const std::shared_ptr<ContactModule>& contacts, RunSummary& summary) {
   const bool after_stage = checkpoint && checkpoint->extras.numbers.count("stage_complete") &&
                            checkpoint->extras.numbers.at("stage_complete") != 0.0;
@@ -551,6 +830,16 @@ void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const Siz
   } catch (const SafetyStop&) {
     keep_stopped_state(outputs, simulation, rank);
     throw;
+  } catch (const std::runtime_error& e) {
+    // A box, cut-off or ghost error in the middle of a run: particles that moved too far in a step
+    // (the usual cause: a time step too large). On one rank the state is kept as at a safety stop;
+    // on several the error may be one rank's, and keeping it would wait for the others.
+    if (ranks == 1) keep_stopped_state(outputs, simulation, rank);
+    const double dt = simulation.state().timestep;
+    throw std::runtime_error(std::string(e.what()) + " [at step " + std::to_string(simulation.state().step) +
+                             ", time step " + fmt(dt) + " s: the stable limit is " +
+                             fmt(stable_timestep_limit(automatic)) + " s, the automatic value " + fmt(automatic) +
+                             " s" + (dt > automatic ? "; lower [run] timestep" : "") + "]");
   }
 }
 
@@ -568,41 +857,55 @@ void finish_run(const RunOutputs& outputs, Simulation& simulation, const Contact
 
 }  // namespace
 
-RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
+RunSummary run_simulation(const RunConfig& deck, const std::string& restart, bool overwrite) {
   // On several ranks the same checks run on every rank (no rank waits for one that failed).
   const int ranks = ranks_of(MPI_COMM_WORLD);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
 
   // 1. Check: everything that can fail on bad input or a bad checkpoint fails here, before any
-  // output (but for restore_contacts in phase 3, see make_contacts).
-  check_deck_for_ranks(config, ranks);
-  RunStart start = restart.empty() ? make_sample(config, rank) : read_restart(config, restart, rank, ranks);
-  const comm::Decomposition decomposition(MPI_COMM_WORLD, config.domain.grid, start.initial.box);
-  const SizeStatistics sizes = sample_sizes(start.initial.particles, rank);
-  const std::size_t sample_size = start.initial.particles.size();
+  // output.
+  CheckedStart checked = check_start(deck, restart, overwrite, rank, ranks);
+  const RunConfig& config = checked.config;
+  RunStart& start = checked.start;
+  const SizeStatistics sizes = checked.sizes;
+  const std::shared_ptr<ContactModule> contacts = checked.contacts;
+  double automatic = 0.0;
+  if (rank == 0) automatic = automatic_timestep(config, start.initial.particles);
+  MPI_Bcast(&automatic, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  std::string run_id = checked.identity.run_id;
+  broadcast_string(run_id);
 
   // 2. Prepare the state.
-  const std::filesystem::path out_dir = prepare_output(config, start, decomposition, rank, ranks);
+  const std::filesystem::path out_dir = prepare_output(config, checked, rank, ranks);
   Simulation simulation = make_simulation(config, start);
 
   // 3. Assemble what outlives a stage.
   const Checkpoint* checkpoint = start.checkpoint ? &*start.checkpoint : nullptr;
-  const std::shared_ptr<ContactModule> contacts = make_contacts(config, sizes.d_min, checkpoint, decomposition);
-  print_sample(sample_size, sizes);
-  const RunOutputs outputs = open_outputs(config, out_dir, checkpoint, contacts, rank);
+  print_sample(checked.sample_size, sizes);
+  const RunOutputs outputs = open_outputs(config, out_dir, checkpoint, contacts, run_id, rank);
   install_stop_signal_handlers();
 
   // 4. Run each stage.
   RunSummary summary;
   summary.output_directory = out_dir.string();
   summary.timestep = start.timestep;
-  run_stages(config, checkpoint, sizes, outputs, rank, simulation, contacts, summary);
+  run_stages(config, checkpoint, sizes, outputs, rank, ranks, automatic, simulation, contacts, summary);
   if (summary.stopped_early) return summary;
 
   // 5. Finish.
   finish_run(outputs, simulation, *contacts, rank);
   return summary;
+}
+
+void check_simulation(const RunConfig& deck, const std::string& restart, bool overwrite) {
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  const CheckedStart checked = check_start(deck, restart, overwrite, rank, ranks_of(MPI_COMM_WORLD));
+  print_sample(checked.sample_size, checked.sizes);
+  if (rank == 0 && !checked.to_remove.empty())
+    std::printf("--overwrite would remove %zu output(s) of an earlier run from %s/\n", checked.to_remove.size(),
+                checked.config.output.directory.c_str());
 }
 
 }  // namespace polydem::app

@@ -15,6 +15,12 @@ struct RunSummary {
 
 //! Everything that can fail on bad input fails before the output directory is touched.
 //! `restart`: a checkpoint file or an output directory (its newest checkpoint), or empty.
-RunSummary run_simulation(const RunConfig& config, const std::string& restart = "");
+//! `overwrite`: a fresh run into a directory holding polydem outputs removes them (else refused).
+RunSummary run_simulation(const RunConfig& config, const std::string& restart = "", bool overwrite = false);
+
+//! The run's first phase alone (`--check`): every check that run_simulation() makes before it
+//! writes anything (the sample generated or read, or the checkpoint read and compared with the
+//! deck, for this rank count), and nothing written. Throws what run_simulation() would.
+void check_simulation(const RunConfig& config, const std::string& restart = "", bool overwrite = false);
 
 }  // namespace polydem::app

@@ -42,11 +42,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "polydem: input error: %s\n", e.what());
     return 2;
   }
-  if (options->check_only) {
-    std::printf("%s: input is valid\n", options->input.c_str());
-    return 0;
-  }
-
   // Kokkos warns when OMP_PROC_BIND is unset; without a binding request, leave threads unbound.
   setenv("OMP_PROC_BIND", "false", 0);
   MPI_Init(&argc, &argv);
@@ -65,8 +60,11 @@ int main(int argc, char** argv) {
   try {
     std::printf("polydem %s, Kokkos execution space %s\n", POLYDEM_VERSION,
                 polydem::ExecSpace::name());
-    const auto summary = polydem::app::run_simulation(config, options->restart);
-    if (!summary.stopped_early)
+    if (options->check_only) {  // the run's own checks, for this rank count; nothing written
+      polydem::app::check_simulation(config, options->restart, options->overwrite);
+      std::printf("%s: input is valid\n", options->input.c_str());
+    } else if (const auto summary = polydem::app::run_simulation(config, options->restart, options->overwrite);
+               !summary.stopped_early)
       std::printf("done: %lld steps, dt = %.6e s; outputs in %s/ (initial.data, thermo.csv, final.data, "
                   "snapshots and checkpoints if asked)\n",
                   static_cast<long long>(summary.steps), summary.timestep, summary.output_directory.c_str());

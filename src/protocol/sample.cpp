@@ -48,10 +48,15 @@ void check_grading_curve(const GradingCurve& c) {
     throw std::invalid_argument("grading curve: passing fractions must run from >= 0 to exactly 1");
 }
 
-std::vector<double> sample_diameters(const GradingCurve& c, std::int64_t count, std::uint64_t seed) {
-  check_grading_curve(c);
-  // Number CDF on a fine log grid: dN ∝ dV / d³, dV from the piecewise log-linear volume CDF. The
-  // first point's passing fraction (material finer than the smallest diameter) goes to it.
+namespace {
+
+//! The number CDF of a grading curve on a fine log grid: dN ∝ dV / d³, dV from the piecewise
+//! log-linear volume CDF. The first point's passing fraction (material finer than the smallest
+//! diameter) goes to it.
+struct NumberCdf {
+  std::vector<double> grid, number;
+};
+NumberCdf number_cdf(const GradingCurve& c) {
   const int cells = 20000;
   const double log_lo = std::log(c.diameter.front()), log_hi = std::log(c.diameter.back());
   std::vector<double> grid(cells + 1), number(cells + 1, 0.0);
@@ -67,6 +72,17 @@ std::vector<double> sample_diameters(const GradingCurve& c, std::int64_t count, 
     const double d_mid = std::sqrt(grid[i - 1] * grid[i]);
     number[i] = number[i - 1] + (volume_cdf(grid[i]) - volume_cdf(grid[i - 1])) / std::pow(d_mid, 3);
   }
+  return NumberCdf{std::move(grid), std::move(number)};
+}
+
+}  // namespace
+
+std::vector<double> sample_diameters(const GradingCurve& c, std::int64_t count, std::uint64_t seed) {
+  check_grading_curve(c);
+  const NumberCdf cdf = number_cdf(c);
+  const std::vector<double>& grid = cdf.grid;
+  const std::vector<double>& number = cdf.number;
+  const int cells = static_cast<int>(grid.size()) - 1;
   std::vector<double> d(static_cast<std::size_t>(count));
   for (std::int64_t n = 0; n < count; ++n) {
     const double target = (static_cast<double>(n) + 0.5) / static_cast<double>(count) * number[cells];
@@ -107,6 +123,39 @@ GradingCurve read_grading_curve(const std::string& path) {
     throw std::runtime_error(path + ": " + e.what());
   }
   return c;
+}
+
+double number_fraction_above(const SampleConfig& s, double d) {
+  if (s.psd == "curve") {
+    const NumberCdf cdf = number_cdf(GradingCurve{s.grading_diameter, s.grading_passing});
+    if (d <= cdf.grid.front()) return 1.0;
+    if (d >= cdf.grid.back()) return 0.0;
+    const auto it = std::lower_bound(cdf.grid.begin(), cdf.grid.end(), d);
+    const std::size_t i = static_cast<std::size_t>(it - cdf.grid.begin());
+    const double f = std::log(d / cdf.grid[i - 1]) / std::log(cdf.grid[i] / cdf.grid[i - 1]);
+    const double below = cdf.number[i - 1] + f * (cdf.number[i] - cdf.number[i - 1]);
+    return 1.0 - below / cdf.number.back();
+  }
+  const double d_min = s.d_max / s.size_ratio;
+  if (s.psd == "mono" || s.size_ratio <= 1.0) return d <= s.d_max ? 1.0 : 0.0;
+  if (d <= d_min) return 1.0;
+  if (d >= s.d_max) return 0.0;
+  const double k = s.psd == "log-linear" ? 3.0 : 2.0;
+  return (std::pow(d, -k) - std::pow(s.d_max, -k)) / (std::pow(d_min, -k) - std::pow(s.d_max, -k));
+}
+
+SizeRatioReach size_ratio_reach(const SampleConfig& s, const std::vector<double>& diameters) {
+  SizeRatioReach r;
+  const double d_max = s.psd == "curve" ? s.grading_diameter.back() : s.d_max;
+  r.requested = s.psd == "curve" ? s.grading_diameter.back() / s.grading_diameter.front() : s.size_ratio;
+  if (diameters.empty()) return r;
+  const auto [lo, hi] = std::minmax_element(diameters.begin(), diameters.end());
+  r.realised = *hi / *lo;
+  r.reached = *hi >= kLargestSizes * d_max;
+  // The stratified draw's largest diameter is where the number fraction above it is 0.5 / N.
+  const double above = number_fraction_above(s, kLargestSizes * d_max);
+  r.particles_needed = above > 0.0 ? static_cast<std::int64_t>(std::ceil(0.5 / above)) : 0;
+  return r;
 }
 
 GeneratedSample generate_random_cloud(const SampleConfig& s, double density) {

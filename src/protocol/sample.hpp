@@ -39,6 +39,23 @@ GradingCurve read_grading_curve(const std::string& path);
 //! increases from >= 0 to exactly 1.
 void check_grading_curve(const GradingCurve& curve);
 
+//! The number fraction of the [sample] psd's particles larger than d (the distribution, not a draw).
+double number_fraction_above(const SampleConfig& sample, double d);
+
+//! "The largest sizes present": a particle of at least this fraction of d_max.
+constexpr double kLargestSizes = 0.9;
+
+//! The size ratio a draw realised against the requested one. Stratified sampling puts the
+//! largest of N particles where the number fraction above it is 0.5 / N, so a wide distribution
+//! needs many particles before its coarse end appears (size_ratio = 100, log-linear: about
+//! 1.35e6 for a particle above 0.9 d_max).
+struct SizeRatioReach {
+  double requested = 1.0, realised = 1.0;
+  bool reached = true;                //!< the largest diameter is at least kLargestSizes d_max
+  std::int64_t particles_needed = 0;  //!< the count whose draw has one above kLargestSizes d_max
+};
+SizeRatioReach size_ratio_reach(const SampleConfig& sample, const std::vector<double>& diameters);
+
 struct GeneratedSample {
   PeriodicBox box;
   HostParticles particles;
