@@ -27,7 +27,7 @@ PYTHON     ?= /usr/bin/python3
 # `make run RUN_THREADS=2`, or `--threads N` / mpirun ranks by hand.
 RUN_THREADS ?= 1
 run: build
-	$(BUILD)/polydem $(DEMO) --threads $(RUN_THREADS)
+	$(BUILD)/polydem $(DEMO) --threads $(RUN_THREADS) --overwrite
 	$(PYTHON) scripts/plot.py out/demo
 
 test: build

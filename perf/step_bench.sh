@@ -66,7 +66,7 @@ for c in $cases; do
     echo "== preparing $deck at N = $n0 (isotropic compression, 1 thread)"
     "$exe" "$src/inputs/paper/$deck.toml" --set sample.particles=$n0 --set stage.1.max_inertial_number=0.1 \
       --set stage.1.settle_inertial_number=2e-3 --set output.directory="\"$out/packings/$deck.prep\"" \
-      --threads 1 > "$out/packings/$deck.prep.log"
+      --overwrite --threads 1 > "$out/packings/$deck.prep.log"
     cp "$out/packings/$deck.prep/final.data" "$base.tmp" && mv "$base.tmp" "$base"
   fi
   data=$out/packings/$deck.tiled.data
@@ -107,9 +107,9 @@ DECK
   run_polydem() {  # method ranks threads tag
     local dir=$out/runs/$deck.$4 log=$out/runs/$deck.$4.log
     if [ "$2" = 1 ]; then
-      "$exe" "$out/runs/$deck.toml" --set neighbor.method="\"$1\"" --set output.directory="\"$dir\"" --threads "$3" > "$log"
+      "$exe" "$out/runs/$deck.toml" --overwrite --set neighbor.method="\"$1\"" --set output.directory="\"$dir\"" --threads "$3" > "$log"
     else
-      OMP_NUM_THREADS=$3 "${mpi[@]}" -np "$2" "$exe" "$out/runs/$deck.toml" --set neighbor.method="\"$1\"" \
+      OMP_NUM_THREADS=$3 "${mpi[@]}" -np "$2" "$exe" "$out/runs/$deck.toml" --overwrite --set neighbor.method="\"$1\"" \
         --set output.directory="\"$dir\"" --threads "$3" > "$log"
     fi
     local t; t=$(grep -m1 'timing:' "$log")

@@ -120,7 +120,7 @@ dir=$root/I_$first
 mkdir -p "$dir"
 echo "== $name: prepare (stages 1-2) and shear at I = $first -> $dir"
 t0=$(now)
-run_logged "$dir/run.log" "$run_deck" "${extra[@]}" "${fixed[@]}" \
+run_logged "$dir/run.log" "$run_deck" --overwrite "${extra[@]}" "${fixed[@]}" \
   --set output.directory="\"$dir\"" --set stage.3.inertial_number="$first"
 t1=$(now)
 if [ -n "$t_stage2" ]; then
@@ -141,7 +141,7 @@ for I in "${inertia[@]:1}"; do
   mkdir -p "$dir"
   echo "== $name: shear at I = $I from $ckpt -> $dir"
   t0=$(now)
-  run_logged "$dir/run.log" "$run_deck" --restart "$ckpt" "${extra[@]}" "${fixed[@]}" \
+  run_logged "$dir/run.log" "$run_deck" --restart "$ckpt" --overwrite "${extra[@]}" "${fixed[@]}" \
     --set output.directory="\"$dir\"" --set stage.3.inertial_number="$I"
   t1=$(now)
   echo "shear,$I,$(elapsed "$t0" "$t1"),$status" >> "$wall_csv"

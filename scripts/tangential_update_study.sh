@@ -52,7 +52,7 @@ run_one() {
   local t0 t1 status steps
   t0=$(date +%s.%N)
   set +e
-  "$POLYDEM" "$root/$sample/deck.toml" "$@" --threads 1 --set sample.particles="$n" \
+  "$POLYDEM" "$root/$sample/deck.toml" "$@" --overwrite --threads 1 --set sample.particles="$n" \
     --set stage.1.max_inertial_number=0.1 --set stage.1.settle_inertial_number=2e-3 \
     --set material.tangential_update="\"$update\"" --set stage.3.inertial_number="$I" \
     --set stage.3.axial_strain="$(strain_for "$sample" "$I")" \

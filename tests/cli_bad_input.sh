@@ -22,7 +22,12 @@ set +e; msg=$("$exe" typo.toml 2>&1); rc=$?; set -e
 [ $rc = 2 ] && echo "$msg" | grep -q "typo.toml:" && echo "$msg" | grep -q "did you mean 'shear_modulus'" \
   || { echo "typo not reported with file and suggestion: $msg"; exit 1; }
 
-"$exe" "$src/inputs/demo.toml" --check | grep -q "input is valid"
+"$exe" "$src/inputs/demo.toml" --check --set output.directory='"fresh"' | grep -q "input is valid"
+[ ! -e fresh ] || { echo "--check wrote its output directory"; exit 1; }
+# --check runs the run's own checks: out/demo holds an earlier run's thermo.csv, which a fresh run refuses.
+set +e; msg=$("$exe" "$src/inputs/demo.toml" --check 2>&1); rc=$?; set -e
+[ $rc != 0 ] && echo "$msg" | grep -q -- "--overwrite" || { echo "--check passed a directory a run refuses: $msg"; exit 1; }
+[ "$(cat out/demo/thermo.csv)" = precious ] || { echo "thermo.csv touched by --check"; exit 1; }
 "$exe" --version | grep -q "polydem"
 quick="$src/tests/decks/quick.toml"
 "$exe" "$quick" --set stage.1.steps=20 --set sample.particles=200 --set output.directory='"o"' --threads 1 > run.log

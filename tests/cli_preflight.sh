@@ -43,6 +43,19 @@ fi
 refused "stable limit" "$exe" "$quick" "${small[@]}" --set run.timestep=1e-6
 refused "\[run\] timestep" "$exe" "$quick" "${small[@]}" --set run.timestep=1e-6
 
+# Mid-run: a box compressed below twice the cut-off at a time step 4 times the automatic one,
+# with the safety check off: the neighbor build's error names the time step and its limit, and the
+# state is kept in final.data as at a safety stop.
+set +e
+msg=$("$exe" "$quick" --set sample.particles=300 --set stage.1.steps=4000 --set 'stage.1.strain_rate=[-3e4,-3e4,-3e4]' \
+  --set run.timestep=2e-8 --set run.check_interval=1000000 --set output.directory='"blown"' --threads 1 2>&1); rc=$?
+set -e
+[ $rc != 0 ] || fail "the blown-up run exited 0"
+echo "$msg" | grep -q "time step 2e-08 s: the stable limit is [0-9.e-]* s, the automatic value" \
+  || fail "the mid-run error does not name the time step and its limit: $msg"
+grep -q "polydem state at safety stop" blown/final.data || fail "no state kept at the mid-run error"
+echo "mid-run error as expected: $(echo "$msg" | grep "time step 2e-08" | head -1)"
+
 # --- Item 20: initial overlaps against [run] max_overlap ------------------------------------------
 "$exe" "$quick" "${small[@]}" --set output.directory='"src"' > src.log
 # Particle 2 moved to touch particle 1 with an overlap of half the smaller radius.

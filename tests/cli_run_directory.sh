@@ -48,7 +48,6 @@ grep -q -- "--overwrite: removed" b.log || fail "no line about the removed outpu
 id_b=$(run_id a)
 [[ $id_b =~ ^[0-9a-f]{16}$ ]] && [ "$id_b" != "$id_a" ] || fail "the new run kept the earlier run's id ($id_a, $id_b)"
 refused a "no checkpoint" "$quick" "${base[@]}" --set output.directory='"a"' --restart a
-refused a "restart" "$quick" "${base[@]}" --set output.directory='"a"' --restart a --overwrite
 
 # --- The restart identity check --------------------------------------------------------------------
 "$exe" "$quick" "${base[@]}" --set output.directory='"c"' > c.log
@@ -59,6 +58,13 @@ refused a "belongs to run $id_c" "$quick" "${base[@]}" --set output.directory='"
 "$exe" "$quick" "${base[@]}" --set output.directory='"branch"' --restart c/checkpoint_0000000300.h5 > branch.log
 [ "$(run_id branch)" = "$id_c" ] || fail "a branch did not take its checkpoint's run id"
 cmp -s <(tail -n +2 c/final.data) <(tail -n +2 branch/final.data) || fail "the branch differs from run c"
+# --overwrite with --restart: a branch into a used directory, cleared first; refused when the
+# checkpoint is one of the files it would clear.
+refused c "would clear" "$quick" "${base[@]}" --set output.directory='"c"' --restart c/checkpoint_0000000300.h5 --overwrite
+cp -r a a_copy
+"$exe" "$quick" "${base[@]}" --set output.directory='"a_copy"' --restart c/checkpoint_0000000300.h5 --overwrite > ab.log
+[ "$(run_id a_copy)" = "$id_c" ] && [ -f a_copy/notes.txt ] || fail "a branch with --overwrite: wrong id or foreign file lost"
+cmp -s <(tail -n +2 c/final.data) <(tail -n +2 a_copy/final.data) || fail "the branch with --overwrite differs from run c"
 
 # --- Item 2: a deck with fewer stages than the checkpoint's position -------------------------------
 awk '/^\[\[stage\]\]/ {n++} n == 2 && /^\[output\]/ {n = 3} n != 2 {print}' "$quick" > one_stage.toml

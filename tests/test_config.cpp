@@ -118,3 +118,22 @@ TEST(Config, TangentialUpdateDefaultsToTimeConsistentAndNamesTheChoices) {
   EXPECT_THAT(e, HasSubstr("time_consistent"));
   EXPECT_THAT(e, HasSubstr("lammps2021"));
 }
+
+// Issue 19, item 10: with [sample] file the masses are the file's, so density is optional there
+// (the driver takes the file's); without a file it stays required.
+TEST(Config, DensityOptionalOnlyWithASampleFile) {
+  const std::string from_file =
+      "[material]\nshear_modulus = 29e9\n[sample]\nfile = \"x.data\"\n[[stage]]\ntype = \"run\"\nsteps = 1\n";
+  auto doc = InputDocument::parse_string(from_file, "deck.toml");
+  const RunConfig c = read_config(doc);
+  EXPECT_FALSE(c.material.density_given);
+  auto with = InputDocument::parse_string(from_file, "deck.toml");
+  with.apply_override("material.density=1000");
+  const RunConfig d = read_config(with);
+  EXPECT_TRUE(d.material.density_given);
+  EXPECT_EQ(d.material.density, 1000.0);
+  std::string generated = demo_text();
+  generated.replace(generated.find("density = 2650.0"), 16, "");
+  const std::string e = error_for(generated);
+  EXPECT_THAT(e, HasSubstr("missing required key 'density'"));
+}

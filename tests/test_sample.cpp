@@ -118,3 +118,40 @@ TEST(Sample, GradingCurveFileAndErrors) {
   }
   std::remove(path.c_str());
 }
+
+// Issue 19, item 8: stratified sampling puts the largest of N diameters where the number fraction
+// above it is 0.5 / N, so a wide log-linear PSD misses its coarse end at a few thousand
+// particles. size_ratio_reach() says so, and the count it names does reach the coarse end.
+TEST(SampleSizeRatio, WideDistributionNamesTheCountThatReachesItsLargestSizes) {
+  SampleConfig s;
+  s.psd = "log-linear";
+  s.size_ratio = 100.0;
+  s.d_max = 1.0;
+  const auto few = sample_diameters(s.psd, s.size_ratio, s.d_max, 3000, 1);
+  const SizeRatioReach short_of = size_ratio_reach(s, few);
+  EXPECT_FALSE(short_of.reached);
+  EXPECT_LT(short_of.realised, 0.5 * s.size_ratio);
+  EXPECT_GT(short_of.particles_needed, 3000);
+  const auto enough = sample_diameters(s.psd, s.size_ratio, s.d_max, short_of.particles_needed, 1);
+  const SizeRatioReach reached = size_ratio_reach(s, enough);
+  EXPECT_TRUE(reached.reached);
+  EXPECT_GE(*std::max_element(enough.begin(), enough.end()), kLargestSizes * s.d_max);
+  // A tenth of that count does not.
+  const auto tenth = sample_diameters(s.psd, s.size_ratio, s.d_max, short_of.particles_needed / 10, 1);
+  EXPECT_FALSE(size_ratio_reach(s, tenth).reached);
+  // A narrow PSD at the same count reaches it.
+  s.size_ratio = 5.0;
+  EXPECT_TRUE(size_ratio_reach(s, sample_diameters(s.psd, s.size_ratio, s.d_max, 3000, 1)).reached);
+}
+
+// The same for a grading curve: the estimate follows the curve's number distribution.
+TEST(SampleSizeRatio, GradingCurveEstimateReachesItsLargestSizes) {
+  SampleConfig s;
+  s.psd = "curve";
+  s.grading_diameter = {0.01, 0.1, 1.0};
+  s.grading_passing = {0.0, 0.5, 1.0};
+  const GradingCurve curve{s.grading_diameter, s.grading_passing};
+  const SizeRatioReach short_of = size_ratio_reach(s, sample_diameters(curve, 2000, 1));
+  ASSERT_FALSE(short_of.reached);
+  EXPECT_TRUE(size_ratio_reach(s, sample_diameters(curve, short_of.particles_needed, 1)).reached);
+}

@@ -1,6 +1,7 @@
 #include "app/deck_record.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 
 #include "app/run_directory.hpp"
@@ -9,9 +10,13 @@ namespace polydem::app {
 
 namespace {
 
+//! The shortest of %.15g, %.16g, %.17g that reads back as x: exact, and 0.3 rather than 0.29999999999999999.
 std::string real(double x) {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, x);
+    if (std::strtod(buf, nullptr) == x) break;
+  }
   return buf;
 }
 template <class List>

@@ -26,7 +26,7 @@ struct DeckValue {
   std::string key, value;
 };
 
-//! The deck's values, in the order of the deck's tables (exact: reals with 17 digits).
+//! The deck's values, in the order of the deck's tables (exact: reals with the fewest digits that read back).
 std::vector<DeckValue> deck_values(const RunConfig& config);
 
 //! FNV-1a of deck_values() as 16 hex digits.

@@ -273,6 +273,19 @@ void check_directory(const RunConfig& config, const RunStart& start, bool overwr
   }
   const auto& strings = start.checkpoint->extras.strings;
   const auto own = strings.find("run_id");
+  if (overwrite) {
+    // A branch into a directory that an earlier run used: cleared first, unless the checkpoint is
+    // one of its files.
+    std::error_code ec;
+    if (std::filesystem::equivalent(std::filesystem::path(start.checkpoint_path).parent_path(), dir, ec))
+      throw std::runtime_error("--overwrite with --restart " + start.checkpoint_path + ": the checkpoint lies in [output] "
+                               "directory \"" + dir + "\", which --overwrite would clear; restart without "
+                               "--overwrite to continue that run, or into another directory");
+    to_remove = outputs;
+    identity.run_id = own != strings.end() ? own->second : new_run_id();
+    write = true;
+    return;
+  }
   const std::optional<RunIdentity> existing = read_run_identity(dir);
   if (existing) {
     if (own == strings.end())
@@ -283,7 +296,8 @@ void check_directory(const RunConfig& config, const RunStart& start, bool overwr
       throw std::runtime_error("restart: checkpoint '" + start.checkpoint_path + "' belongs to run " + own->second +
                                ", [output] directory \"" + dir + "\" to run " + existing->run_id + " (" +
                                kRunIdentityFile + "): its outputs would mix two runs; restart into another "
-                               "(or an empty) directory, or that run's own checkpoint");
+                               "(or an empty) directory, add --overwrite to clear this one first, or restart that "
+                               "run's own checkpoint");
     identity = *existing;
     write = false;
     return;
@@ -398,9 +412,6 @@ CheckedStart check_start(const RunConfig& deck, const std::string& restart, bool
   c.config = deck;
   RunConfig& config = c.config;
   check_deck_for_ranks(config, ranks);
-  if (overwrite && !restart.empty())
-    throw std::invalid_argument("--overwrite clears [output] directory for a fresh run; a --restart continues the "
-                                "run of its directory: give one or the other");
   if (restart.empty()) on_root(rank, [&] { check_directory(config, c.start, overwrite, c.identity, c.write_identity, c.to_remove); });
   c.start = restart.empty() ? make_sample(config, rank) : read_restart(config, restart, rank, ranks);
   RunStart& start = c.start;
@@ -827,9 +838,11 @@ void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const Siz
       const Checkpoint* resumed = s == first_stage && !after_stage ? checkpoint : nullptr;
       if (!run_stage(config, s, resumed, sizes, outputs, rank, simulation, contacts, summary)) return;
     }
-  } catch (const SafetyStop&) {
+  } catch (const SafetyStop& e) {
     keep_stopped_state(outputs, simulation, rank);
-    throw;
+    const double dt = simulation.state().timestep;
+    throw SafetyStop(std::string(e.what()) + " [time step " + fmt(dt) + " s; its stable limit " +
+                     fmt(stable_timestep_limit(automatic)) + " s, the automatic value " + fmt(automatic) + " s]");
   } catch (const std::runtime_error& e) {
     // A box, cut-off or ghost error in the middle of a run: particles that moved too far in a step
     // (the usual cause: a time step too large). On one rank the state is kept as at a safety stop;
