@@ -184,14 +184,19 @@ DeckReview review_restart_deck(const RunConfig& config, const std::map<std::stri
 
   // Checks that need no record (older checkpoints too).
   const std::size_t needed = at.stage + (at.stage_complete ? 2 : 1);
-  if (config.stages.size() < needed)
-    line("stages", "wrote the checkpoint " + std::string(at.stage_complete ? "at the end" : "in the middle") +
-                       " of stage " + std::to_string(at.stage + 1),
-         "has " + std::to_string(config.stages.size()) + " [[stage]] table(s)", Verdict::refused,
-         at.stage_complete && config.stages.size() == at.stage + 1
-             ? "the deck has no stage after the checkpoint's: nothing to run"
-             : "a restart needs at least " + std::to_string(needed) + " stages; the deck's stages are numbered "
-                   "as in the run that wrote the checkpoint");
+  if (config.stages.size() < needed) {
+    const std::string text =
+        "stages: the checkpoint was written " + std::string(at.stage_complete ? "at the end" : "in the middle") +
+        " of stage " + std::to_string(at.stage + 1) + ", the deck has " + std::to_string(config.stages.size()) +
+        " [[stage]] table(s): refused (" +
+        (at.stage_complete && config.stages.size() == at.stage + 1
+             ? std::string("the deck has no stage after the checkpoint's: nothing to run")
+             : "a restart needs at least " + std::to_string(needed) + "; the deck's stages are numbered as in the "
+               "run that wrote the checkpoint") +
+        ")";
+    r.lines.push_back(text);
+    r.refused.push_back(text);
+  }
   if (config.timestep && *config.timestep != at.timestep)
     line("run.timestep", real(at.timestep) + " s", real(*config.timestep) + " s", Verdict::refused,
          "a restart continues at its checkpoint's time step; set [run] timestep = " + real(at.timestep) +
