@@ -189,6 +189,12 @@ export OMPI_MCA_pml=ob1 OMPI_MCA_btl=self,vader OMPI_MCA_btl_base_warn_component
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 if command -v mpicxx >/dev/null; then
   echo "# mpicxx: $(mpicxx --showme:version 2>&1 | head -1)" | tee -a "$out/environment.txt"
+  # CMake's FindMPI parses the wrapper's output: a warning line in it (Open MPI's "opal_ifinit:
+  # unable to find network interfaces" where not even the loopback is up; seen in the rehearsal
+  # under `unshare -n`) makes it report "Could NOT find MPI" after the Kokkos builds.
+  if [ "$(mpicxx --showme:compile 2>&1 | wc -l)" -gt 1 ]; then
+    fail "mpicxx --showme:compile prints more than its flags: $(mpicxx --showme:compile 2>&1 | grep -v '^-' | head -1) (no network interface at all? ip link set lo up)"
+  fi
 else
   fail "no mpicxx"
 fi

@@ -14,7 +14,7 @@ for np in $ranks; do
   mpiexec -np "$np" --oversubscribe --allow-run-as-root "$exe" "$src/tests/decks/quick.toml" \
     --set sample.solid_fraction=0.3 --set sample.particles=1500 --set "stage.1.steps=$steps1" \
     --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' --set "stage.2.steps=$steps2" --set "output.thermo=$thermo" \
-    --set run.max_overlap=0.5 --set output.directory="\"np$np\"" --threads 1 > "np$np.log"
+    --set run.max_overlap=0.5 --set output.directory="\"np$np\"" --overwrite --threads 1 > "np$np.log"
 done
 /usr/bin/python3 - $ranks <<'PY'
 import csv, sys
