@@ -158,7 +158,7 @@ TEST(InputReader, NanAndInfAreErrors) {
   EXPECT_THAT(error_of([&] { r.real_or_auto("n", RealRange::any()); }), HasSubstr("not a finite"));
   EXPECT_THAT(error_of([&] { r.integer("n", IntRange::any()); }), HasSubstr("not a finite"));
   EXPECT_THAT(error_of([&] { r.vec3("v", RealRange::any(), {0, 0, 0}); }),
-              AllOf(StartsWith("cfg.toml:5:11"), HasSubstr("v[2] = nan")));
+              AllOf(StartsWith("cfg.toml:5:11"), HasSubstr("v (y) = nan")));
 }
 
 TEST(InputReader, IntegralFloatAcceptedForInteger) {

@@ -450,9 +450,9 @@ std::array<double, 3> TableReader::vec3(const std::string& key, RealRange each,
   if (!a || a->size() != 3)
     wrong_type(node_loc(*s_, key, *n), qualified(*s_, key), *n, "array of 3 reals");
   std::array<double, 3> v{};
+  // Named by axis: "run.gravity (x)", not by a list index.
   for (size_t i = 0; i < 3; ++i)
-    v[i] = to_real(*s_, key, qualified(*s_, key) + "[" + std::to_string(i + 1) + "]", *a->get(i),
-                   each, units);
+    v[i] = to_real(*s_, key, qualified(*s_, key) + " (" + "xyz"[i] + ")", *a->get(i), each, units);
   return v;
 }
 
