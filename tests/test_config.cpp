@@ -118,3 +118,24 @@ TEST(Config, TangentialUpdateDefaultsToTimeConsistentAndNamesTheChoices) {
   EXPECT_THAT(e, HasSubstr("time_consistent"));
   EXPECT_THAT(e, HasSubstr("lammps2021"));
 }
+
+TEST(Config, AVectorComponentOutOfRangeIsNamedByItsAxis) {
+  const std::string deck = demo_text();
+  std::string e = error_for(deck, {"run.gravity=[0.0, 0.0, -2e4]"});
+  EXPECT_THAT(e, HasSubstr("run.gravity (z)"));
+  EXPECT_THAT(e, ::testing::Not(HasSubstr("gravity[")));
+  e = error_for(deck, {"run.gravity=[2e4, 0.0, 0.0]"});
+  EXPECT_THAT(e, HasSubstr("run.gravity (x)"));
+}
+
+TEST(Config, SampleFileTakesFrozenAndFixedRotationTypes) {
+  std::string deck = demo_text();
+  const std::size_t from = deck.find("[sample]"), to = deck.find("[neighbor]");
+  deck.replace(from, to - from, "[sample]\nfile = \"in.data\"\nfrozen_types = [3]\nfixed_rotation_types = [1, 2]\n\n");
+  auto doc = InputDocument::parse_string(deck, "deck.toml");
+  const RunConfig c = read_config(doc);
+  EXPECT_EQ(c.sample.frozen_types, std::vector<int>{3});
+  EXPECT_EQ(c.sample.fixed_rotation_types, (std::vector<int>{1, 2}));
+  deck.replace(deck.find("fixed_rotation_types = [1, 2]"), 29, "fixed_rotation_types = [0]");
+  EXPECT_THAT(error_for(deck), HasSubstr("fixed_rotation_types"));
+}

@@ -1,10 +1,16 @@
 // Velocity-Verlet against analytic solutions: free flight, constant force (exact for Verlet),
-// constant torque, frozen particles.
+// constant torque, frozen particles, particles of the deck's [sample] fixed_rotation_types.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 
+#include "app/config.hpp"
+#include "app/input_reader.hpp"
+#include "io/lammps_data.hpp"
+#include "protocol/sample.hpp"
 #include "run/simulation.hpp"
 
 using namespace polydem;
@@ -205,4 +211,39 @@ TEST(TestHarness, CtestCasesRunOnTheThreadCountTheySet) {
   if (expected == nullptr) GTEST_SKIP() << "not run by ctest";
   EXPECT_EQ(Kokkos::DefaultHostExecutionSpace().concurrency(), std::atoi(expected))
       << "OMP_NUM_THREADS did not reach this test (ENVIRONMENT property lost?)";
+}
+
+TEST(Integrator, FixedRotationTypesFromTheDeckKeepTheirSpinUnderTorque) {
+  // A data file with a particle of type 1 and one of type 2; the deck holds type 2's rotation.
+  const std::string data = ::testing::TempDir() + "polydem_fixed_rotation.data";
+  {
+    std::ofstream f(data);
+    f << "two spheres\n\n2 atoms\n2 atom types\n\n-1 1 xlo xhi\n-1 1 ylo yhi\n-1 1 zlo zhi\n\nAtoms # sphere\n\n"
+         "1 1 0.2 1000 -0.5 0 0\n2 2 0.2 1000 0.5 0 0\n";
+  }
+  auto deck = InputDocument::parse_string(
+      "[material]\nshear_modulus = 1e9\ndensity = 1000.0\n[sample]\nfile = \"" + data +
+          "\"\nfixed_rotation_types = [2]\n[[stage]]\ntype = \"run\"\nsteps = 1\n",
+      "deck.toml");
+  const RunConfig config = read_config(deck);
+  ASSERT_EQ(config.sample.fixed_rotation_types, std::vector<int>{2});
+  LammpsData read = read_lammps_data(data);
+  std::remove(data.c_str());
+  flag_particles_by_type(read.particles, read.type, config.sample);
+  EXPECT_EQ(read.particles.flags[0], 0);
+  EXPECT_EQ(read.particles.flags[1], particle_flag::fixed_rotation);
+
+  SimulationState s;
+  s.box = read.box;
+  s.timestep = 1e-3;
+  s.particles.copy_from_host(read.particles);
+  Simulation sim(std::move(s), IntegratorSettings{});
+  sim.add_module(std::make_unique<ConstantLoad>(Vec3{{1e-3, 0.0, 0.0}}, Vec3{{0.0, 0.0, 1e-4}}));
+  sim.setup();
+  sim.run(100);
+  const HostParticles end = sim.state().particles.copy_to_host();
+  EXPECT_GT(end.angular_velocity[0][2], 0.0);  // type 1 spins up under the torque
+  EXPECT_GT(end.velocity[0][0], 0.0);
+  for (int d = 0; d < 3; ++d) EXPECT_EQ(end.angular_velocity[1][d], 0.0);  // type 2 does not
+  EXPECT_NEAR(end.velocity[1][0], end.velocity[0][0], 1e-15);  // but it translates as freely
 }

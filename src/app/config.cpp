@@ -29,6 +29,11 @@ void read_sample(TableReader t, SampleConfig& s) {
       for (auto type : t.integer_list("frozen_types", IntRange{1, 1000000})) s.frozen_types.push_back(static_cast<int>(type));
     else
       t.declare("frozen_types");
+    if (t.has("fixed_rotation_types"))
+      for (auto type : t.integer_list("fixed_rotation_types", IntRange{1, 1000000}))
+        s.fixed_rotation_types.push_back(static_cast<int>(type));
+    else
+      t.declare("fixed_rotation_types");
   } else {
     s.psd = t.choice("psd", {"mono", "log-linear", "linear", "curve"}, s.psd);
     if (s.psd == "curve") {

@@ -109,7 +109,7 @@ GradingCurve read_grading_curve(const std::string& path) {
   return c;
 }
 
-GeneratedSample generate_random_cloud(const SampleConfig& s, double density) {
+GeneratedSample generate_random_cloud(const SampleConfig& s, double density, const PlacementProgress& progress) {
   std::vector<double> diameter =
       s.psd == "curve" ? sample_diameters(GradingCurve{s.grading_diameter, s.grading_passing}, s.particles, s.seed)
                        : sample_diameters(s.psd, s.size_ratio, s.d_max, s.particles, s.seed);
@@ -144,6 +144,7 @@ GeneratedSample generate_random_cloud(const SampleConfig& s, double density) {
   out.particles.id.reserve(diameter.size());
 
   for (std::size_t n = 0; n < order.size(); ++n) {
+    if (progress && n % 4096 == 0) progress(n, order.size());
     const std::size_t p = order[n];
     const double r = 0.5 * diameter[p];
     bool ok = false;
@@ -183,9 +184,19 @@ GeneratedSample generate_random_cloud(const SampleConfig& s, double density) {
       throw std::runtime_error("sample: could not place particle " + std::to_string(n) + " of " +
                                std::to_string(order.size()) + "; lower [sample] solid_fraction");
   }
+  if (progress) progress(order.size(), order.size());
   for (std::size_t p = 0; p < diameter.size(); ++p)
     out.particles.add_sphere(static_cast<GlobalId>(p + 1), placed_x[p], 0.5 * diameter[p], density);
   return out;
+}
+
+void flag_particles_by_type(HostParticles& particles, const std::vector<int>& type, const SampleConfig& sample) {
+  for (std::size_t i = 0; i < particles.size() && i < type.size(); ++i) {
+    for (int t : sample.frozen_types)
+      if (type[i] == t) particles.flags[i] |= particle_flag::frozen;
+    for (int t : sample.fixed_rotation_types)
+      if (type[i] == t) particles.flags[i] |= particle_flag::fixed_rotation;
+  }
 }
 
 void compress_affinely(GeneratedSample& sample, double from, double to) {

@@ -2,6 +2,7 @@
 //! Sample generation: diameters drawn from a particle size distribution and placed as a random,
 //! non-touching cloud in a cubic periodic box, reproducible from a seed.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -44,9 +45,18 @@ struct GeneratedSample {
   HostParticles particles;
 };
 
+//! Told how many of the spheres are placed (from time to time, and once at the end); may be empty.
+using PlacementProgress = std::function<void(std::size_t placed, std::size_t total)>;
+
 //! A random cloud of non-overlapping spheres at the requested solid fraction, in a cube.
 //! Largest first, random sequential addition with a cell grid; throws if it cannot place one.
-GeneratedSample generate_random_cloud(const SampleConfig& sample, double density);
+//! `progress`: see PlacementProgress (the cloud does not depend on it).
+GeneratedSample generate_random_cloud(const SampleConfig& sample, double density,
+                                      const PlacementProgress& progress = {});
+
+//! Flags of the particles read from a data file by their LAMMPS type (`type[i]` of particle i):
+//! [sample] frozen_types (particle_flag::frozen), fixed_rotation_types (fixed_rotation).
+void flag_particles_by_type(HostParticles& particles, const std::vector<int>& type, const SampleConfig& sample);
 
 //! Shrinks the box and every position affinely about box.lo, from solid fraction `from` to `to`
 //! (overlaps allowed): a dense packing for benchmarks and tests without a compression run.

@@ -19,6 +19,8 @@ struct SampleConfig {
   std::uint64_t seed = 1;
   double solid_fraction = 0.1;   //!< of the generated non-touching cloud
   std::vector<int> frozen_types; //!< LAMMPS atom types (of `file`) whose velocities are held
+  //! LAMMPS atom types (of `file`) whose angular velocity is held (torques ignored; translation free)
+  std::vector<int> fixed_rotation_types;
 };
 
 }  // namespace polydem::app
