@@ -101,6 +101,7 @@ add_library(polydem_lib
   src/io/checkpoint_distribute.cpp
   src/io/time_series_file.cpp
   src/analysis/thermo.cpp
+  src/analysis/progress.cpp
   src/analysis/diagnostics.cpp
   src/analysis/distributions.cpp
   src/protocol/sample.cpp
@@ -111,6 +112,7 @@ add_library(polydem_lib
   src/app/cli.cpp
   src/app/driver.cpp
   src/app/signals.cpp
+  src/app/exit_status.cpp
 )
 set_target_properties(polydem_lib PROPERTIES OUTPUT_NAME polydem)
 target_include_directories(polydem_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

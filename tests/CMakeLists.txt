@@ -62,6 +62,7 @@ polydem_test(test_diagnostics)
 polydem_test(test_triaxial)
 polydem_test(test_neighbor)
 polydem_test(test_lammps_peer)
+polydem_test(test_progress)
 polydem_mpi_test(test_mpi_sample 2)
 # Domain decomposition: the same binary at 1, 2, 3 and 4 ranks (3 x 1 x 1: distinct lower and
 # upper neighbours, the two-message path of the exchange).
@@ -135,6 +136,16 @@ set_tests_properties(cli_restart PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
 add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_input.sh
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
+add_test(NAME cli_exit_status COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_exit_status.sh
+                                      $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_exit_status PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" TIMEOUT 600)
+add_test(NAME cli_progress COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_progress.sh
+                                   $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_progress PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" TIMEOUT 600)
+add_test(NAME cli_mpi_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_mpi_errors.sh
+         $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(cli_mpi_errors PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=1" PROCESSORS 2
+                     TIMEOUT 300)
 
 # The environment of the discovered gtest cases. A TEST_INCLUDE_FILES entry runs after the
 # discovery scripts that gtest_discover_tests appended before it, where each target's list of

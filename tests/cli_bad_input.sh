@@ -41,13 +41,13 @@ head -1 d/dump_0.csv | grep -q "^id,position_x,position_y,position_z,velocity_x"
   || { echo "dump rows not in id order"; exit 1; }
 
 # Safety stop: a time step far above the automatic one under fast compression blows overlaps up;
-# the run stops (status 1) naming the particles and the step, after writing the state file.
+# the run stops (status 4, a safety stop) naming the particles and the step, after writing the state file.
 set +e
 msg=$("$exe" "$quick" --set sample.particles=300 --set stage.1.steps=4000 \
   --set 'stage.1.strain_rate=[-3e4,-3e4,-3e4]' --set run.timestep=2e-8 --set run.check_interval=10 \
   --set output.directory='"s"' --threads 1 2>&1); rc=$?
 set -e
-[ $rc = 1 ] || { echo "safety stop: expected exit 1, got $rc"; exit 1; }
+[ $rc = 4 ] || { echo "safety stop: expected exit 4, got $rc"; exit 1; }
 echo "$msg" | grep -q "WARNING: \[run\] timestep" || { echo "no warning for a time step above auto"; exit 1; }
 echo "$msg" | grep -Eq "step [0-9]+: overlap of particles id [0-9]+ and id [0-9]+" || { echo "safety message: $msg"; exit 1; }
 grep -q "polydem state at safety stop" s/final.data || { echo "no state file at the stop"; exit 1; }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End to end: a run stopped by SIGTERM writes a checkpoint and exits cleanly; --restart continues
+# End to end: a run stopped by SIGTERM writes a checkpoint and exits with status 5; --restart continues
 # it to the same final state, bit for bit, as a run that was never interrupted, with the same time
 # series (thermo.csv, series.h5) and distributions, and no rows of the interrupted run after its
 # checkpoint. Also a corrupt
@@ -21,7 +21,7 @@ for _ in $(seq 1 600); do [ -f cut/latest ] && break; sleep 0.05; done
 [ -f cut/latest ] || { echo "no checkpoint appeared"; cat cut.log; exit 1; }
 kill -TERM $pid
 set +e; wait $pid; rc=$?; set -e
-[ $rc = 0 ] || { echo "SIGTERM: expected a clean exit, got $rc"; cat cut.log; exit 1; }
+[ $rc = 5 ] || { echo "SIGTERM: expected exit 5 (stopped by a signal, checkpoint written), got $rc"; cat cut.log; exit 1; }
 grep -q "stopped by SIGTERM" cut.log || { echo "no stop message"; cat cut.log; exit 1; }
 
 "$exe" "$src/inputs/demo.toml" "${common[@]}" --set output.directory='"cut"' --restart cut > resumed.log

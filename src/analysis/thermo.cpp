@@ -1,8 +1,7 @@
 #include "analysis/thermo.hpp"
 
+#include "analysis/progress.hpp"
 #include "run/rank_reduce.hpp"
-
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -39,7 +38,7 @@ ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, s
                            std::int64_t stage_steps, bool print, ThermoColumns extra,
                            std::shared_ptr<TimeSeriesFile> series)
     : interval_(interval), first_step_(stage_first_step), stage_steps_(stage_steps), print_(print),
-      extra_(std::move(extra)), series_(std::move(series)), tty_(print && ::isatty(STDOUT_FILENO)) {
+      extra_(std::move(extra)), series_(std::move(series)), tty_(print && stdout_is_terminal()) {
   names_ = {"step", "time", "kinetic_translational", "kinetic_rotational", "volume"};
   names_.insert(names_.end(), extra_.names.begin(), extra_.names.end());
   for (std::size_t k = 0; k < extra_.names.size(); ++k)
@@ -62,9 +61,22 @@ void ThermoOutput::setup(SimulationState& state) {
   if (state.step == first_step_) write(state);
 }
 
-void ThermoOutput::resume(SimulationState&) {
+void ThermoOutput::resume(SimulationState& state) {
   start_ = last_progress_ = std::chrono::steady_clock::now();
+  steps_from_ = stage_steps_ > 0 ? static_cast<double>(state.step - first_step_) / static_cast<double>(stage_steps_) : 0.0;
+  measure_from_ = end_.kind == StageEnd::Kind::measure && end_.fraction ? end_.fraction(state) : 0.0;
   print_header();
+}
+
+std::optional<double> stage_eta(const StageEnd& end, const StageProgress& p) {
+  if (end.kind == StageEnd::Kind::unforeseeable) return std::nullopt;
+  std::optional<double> eta = eta_seconds(p.elapsed, p.steps_from, p.steps_now);
+  if (end.kind == StageEnd::Kind::measure) {
+    const std::optional<double> by_measure = eta_seconds(p.elapsed, p.measure_from, p.measure_now);
+    if (by_measure && (!eta || *by_measure < *eta)) eta = by_measure;
+    if (eta && end.wall_seconds > 0.0) eta = std::min(*eta, std::max(0.0, end.wall_seconds - p.elapsed));
+  }
+  return eta;
 }
 
 void ThermoOutput::print_header() const {
@@ -108,12 +120,33 @@ void ThermoOutput::end_of_step(SimulationState& state) {
   const auto now = std::chrono::steady_clock::now();
   if (now - last_progress_ < std::chrono::seconds(1)) return;
   last_progress_ = now;
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const double done = static_cast<double>(state.step - first_step_);
-  const double eta = done > 0 ? elapsed * (static_cast<double>(stage_steps_) - done) / done : 0.0;
-  std::printf("\r\033[K  step %lld/%lld (%.0f%%)  elapsed %.0f s  ETA %.0f s",
-              static_cast<long long>(done), static_cast<long long>(stage_steps_),
-              100.0 * done / static_cast<double>(stage_steps_ > 0 ? stage_steps_ : 1), elapsed, eta);
+  StageProgress p;
+  p.elapsed = std::chrono::duration<double>(now - start_).count();
+  const long long done = static_cast<long long>(state.step - first_step_);
+  p.steps_from = steps_from_;
+  p.steps_now = stage_steps_ > 0 ? static_cast<double>(done) / static_cast<double>(stage_steps_) : 1.0;
+  std::printf("\r\033[K");
+  if (end_.kind == StageEnd::Kind::steps) {
+    std::printf("  step %lld/%lld (%.0f%%)", done, static_cast<long long>(stage_steps_), 100.0 * p.steps_now);
+  } else if (end_.kind == StageEnd::Kind::measure) {
+    p.measure_from = measure_from_;
+    p.measure_now = end_.fraction ? end_.fraction(state) : 0.0;
+    std::printf("  step %lld (max %lld), %s %.0f%%", done, static_cast<long long>(stage_steps_),
+                end_.measure_name.c_str(), 100.0 * std::max(0.0, p.measure_now));
+  } else {
+    std::printf("  step %lld (max %lld)", done, static_cast<long long>(stage_steps_));
+  }
+  std::printf("  elapsed %.0f s", p.elapsed);
+  if (const std::optional<double> eta = stage_eta(end_, p)) {
+    std::printf("  ETA %.0f s", *eta);
+  } else if (end_.kind == StageEnd::Kind::unforeseeable) {
+    // A servo ends at equilibrium, which no rate foretells; max_steps bounds it.
+    const std::optional<double> bound = eta_seconds(p.elapsed, p.steps_from, p.steps_now);
+    if (bound) std::printf("  ETA unknown (ends at equilibrium; max_steps in %.0f s)", *bound);
+    else std::printf("  ETA unknown (ends at equilibrium)");
+  } else {
+    std::printf("  ETA unknown");
+  }
   std::fflush(stdout);
 }
 

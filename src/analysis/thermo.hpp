@@ -1,12 +1,13 @@
 #pragma once
 //! Thermo output: a line to the terminal and a row of thermo.csv every N steps, plus a progress
-//! line with elapsed time and ETA when stdout is a terminal.
+//! line with elapsed time and ETA (from the stage's real end, StageEnd) when stdout is a terminal.
 #include <mpi.h>
 
 #include <chrono>
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 #include <string>
 
@@ -31,6 +32,34 @@ struct ThermoColumns {
   std::function<std::vector<double>(const SimulationState&)> values;
 };
 
+//! How a stage ends, for the ETA of the progress line. Every stage also ends at its step count
+//! (steps, max_steps): the ETA is that of the earliest end that can be foreseen.
+struct StageEnd {
+  enum class Kind {
+    steps,          //!< at its step count (a run stage)
+    measure,        //!< when `fraction` reaches 1 (a triaxial stage: axial strain / target), or earlier
+                    //!< at its max steps or wall-time budget
+    unforeseeable,  //!< at a state that cannot be foreseen (a servo's equilibrium): "ETA unknown"
+  };
+  Kind kind = Kind::steps;
+  std::function<double(const SimulationState&)> fraction;  //!< Kind::measure: 0 at the start, 1 at the end
+  std::string measure_name;                                //!< Kind::measure: for the line, e.g. "axial strain"
+  double wall_seconds = 0.0;  //!< a wall-clock budget from the stage's (re)start, 0: none
+};
+
+//! Where a stage stands for its ETA: seconds since the (re)start, fractions of the step count and of
+//! the stage's own measure (StageEnd::fraction) at the (re)start and now.
+struct StageProgress {
+  double elapsed = 0.0;
+  double steps_from = 0.0, steps_now = 0.0;
+  double measure_from = 0.0, measure_now = 0.0;
+};
+
+//! Seconds to the stage's end at the rates since its (re)start (eta_seconds of each measure), the
+//! earliest of its ends; nullopt when the end cannot be foreseen (Kind::unforeseeable) or nothing
+//! has moved yet.
+std::optional<double> stage_eta(const StageEnd& end, const StageProgress& progress);
+
 class ThermoOutput : public StepModule {
  public:
   //! csv_path empty: terminal only. stage_steps: for the ETA. `series`: also gets every row
@@ -42,6 +71,8 @@ class ThermoOutput : public StepModule {
   void setup(SimulationState& state) override;
   void resume(SimulationState& state) override;
   void end_of_step(SimulationState& state) override;
+  //! How the stage ends (default: at stage_steps), for the progress line's ETA.
+  void set_stage_end(StageEnd end) { end_ = std::move(end); }
   StepReads reads_of_step(const SimulationState& state) const override {
     const bool row = (state.step + 1 - first_step_) % interval_ == 0;
     return StepReads{row, row};
@@ -59,6 +90,8 @@ class ThermoOutput : public StepModule {
   std::ofstream csv_;
   std::chrono::steady_clock::time_point start_, last_progress_;
   bool tty_;
+  StageEnd end_;
+  double steps_from_ = 0.0, measure_from_ = 0.0;  //!< fractions at the (re)start
 };
 
 }  // namespace polydem::app

@@ -2,8 +2,12 @@
 
 #include <CLI/CLI.hpp>
 
-#include "app/version.hpp"
+#include <cstdlib>
 #include <iostream>
+#include <sstream>
+
+#include "app/exit_status.hpp"
+#include "app/version.hpp"
 
 namespace polydem::app {
 
@@ -23,10 +27,20 @@ std::optional<CliOptions> parse_command_line(int argc, char** argv, int& exit_co
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    exit_code = cli.exit(e);
+    // CLI11's own codes (105, 106, 109, ...) become ExitStatus::input; --help and --version 0. Under
+    // a launcher every rank parses alike: the first one prints.
+    std::ostringstream discard;
+    const int cli11_code = launcher_rank() == 0 ? cli.exit(e) : cli.exit(e, discard, discard);
+    exit_code = code(exit_status_of_cli(cli11_code));
     return std::nullopt;
   }
   return options;
+}
+
+int launcher_rank() {
+  for (const char* name : {"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK"})
+    if (const char* value = std::getenv(name)) return std::atoi(value);
+  return 0;
 }
 
 }  // namespace polydem::app

@@ -14,8 +14,12 @@ struct CliOptions {
   std::string restart;                 //!< checkpoint file or output directory to continue from
 };
 
-//! Parses argv. Returns nullopt when the program should exit with `exit_code` (help, version,
-//! usage error: the message has been printed).
+//! Parses argv. Returns nullopt when the program should exit with `exit_code` (help, version: 0;
+//! a usage error: ExitStatus::input, app/exit_status.hpp; the message has been printed).
 std::optional<CliOptions> parse_command_line(int argc, char** argv, int& exit_code);
+
+//! This process's rank as its launcher (mpirun, srun with PMI) set it in the environment, known
+//! before MPI_Init; 0 when not launched so. Messages before MPI_Init come from rank 0 only.
+int launcher_rank();
 
 }  // namespace polydem::app

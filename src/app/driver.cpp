@@ -8,7 +8,9 @@
 
 #include "analysis/diagnostics.hpp"
 #include "analysis/distributions.hpp"
+#include "analysis/progress.hpp"
 #include "analysis/thermo.hpp"
+#include "app/exit_status.hpp"
 #include "app/signals.hpp"
 #include "comm/distribute.hpp"
 #include "core/fenced_clock.hpp"
@@ -80,11 +82,13 @@ InitialState make_initial_state(const RunConfig& config) {
     LammpsData data = read_lammps_data(config.sample.file);
     s.box = data.box;
     s.particles = std::move(data.particles);
-    for (std::size_t i = 0; i < s.particles.size(); ++i)
-      for (int frozen : config.sample.frozen_types)
-        if (data.type[i] == frozen) s.particles.flags[i] |= particle_flag::frozen;
+    flag_particles_by_type(s.particles, data.type, config.sample);
   } else {
-    GeneratedSample g = generate_random_cloud(config.sample, config.material.density);
+    ProgressReporter placing("sample: spheres placed", static_cast<std::size_t>(config.sample.particles),
+                             stdout_is_terminal());
+    GeneratedSample g = generate_random_cloud(config.sample, config.material.density,
+                                              [&placing](std::size_t placed, std::size_t) { placing.update(placed); });
+    placing.finish();
     s.box = g.box;
     s.particles = std::move(g.particles);
   }
@@ -121,7 +125,12 @@ struct RunStart {
 RunStart read_restart(const RunConfig& config, const std::string& restart, int rank, int ranks) {
   RunStart start;
   std::optional<Checkpoint>& checkpoint = start.checkpoint;
-  const std::string path = std::filesystem::is_directory(restart) ? latest_checkpoint(restart) : restart;
+  std::string path;
+  try {
+    path = std::filesystem::is_directory(restart) ? latest_checkpoint(restart) : restart;
+  } catch (const std::runtime_error& e) {
+    throw DataError(e.what());
+  }
   std::string why;
   if (rank == 0) {
     try {
@@ -132,7 +141,7 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
   }
   int failed = rank == 0 && !checkpoint ? 1 : 0;
   MPI_Bcast(&failed, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  if (failed) throw std::runtime_error(rank == 0 ? why : "restart: rank 0 could not read " + path);
+  if (failed) throw DataError(rank == 0 ? why : "restart: rank 0 could not read " + path);
   if (rank == 0) start.initial.particles = checkpoint->state.particles.copy_to_host();
   if (ranks > 1) {
     // Every rank learns the box first (the automatic grid depends on it).
@@ -154,10 +163,16 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
 //! A fresh run: the sample is made (or read) on rank 0 only, and dealt out in prepare_output().
 RunStart make_sample(const RunConfig& config, int rank) {
   RunStart start;
-  if (rank == 0) start.initial = make_initial_state(config);
+  if (rank == 0) {
+    try {
+      start.initial = make_initial_state(config);
+    } catch (const std::runtime_error& e) {  // the data file, or a cloud that cannot be placed
+      throw DataError(e.what());
+    }
+  }
   long long count = static_cast<long long>(start.initial.particles.size());
   MPI_Bcast(&count, 1, MPI_LONG_LONG, 0, MPI_COMM_WORLD);
-  if (count == 0) throw std::runtime_error("the sample has no particles");
+  if (count == 0) throw DataError("the sample has no particles");
   if (rank == 0) start.timestep = choose_timestep(config, start.initial.particles);
   MPI_Bcast(&start.timestep, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   MPI_Bcast(&start.initial.box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0,
@@ -237,7 +252,13 @@ std::shared_ptr<ContactModule> make_contacts(const RunConfig& config, double d_m
                                                       : physics::TangentialUpdate::time_consistent));
   // One rank or many, the same path: with one rank the exchange sends nothing.
   contacts->set_exchange(std::make_shared<comm::GhostExchange>(decomposition, config.domain.gpu_aware));
-  if (checkpoint) restore_contacts(*checkpoint, *contacts);
+  if (checkpoint) {
+    try {
+      restore_contacts(*checkpoint, *contacts);
+    } catch (const std::runtime_error& e) {
+      throw DataError(e.what());
+    }
+  }
   return contacts;
 }
 
@@ -384,6 +405,22 @@ ThermoColumns stage_columns(const RunConfig& config, const StageStart& at, const
   return columns;
 }
 
+//! How the stage ends, for the progress line's ETA: a triaxial stage at its axial strain (or its
+//! max_steps, or wall_time), a servo at an equilibrium no rate foretells, a run at its steps.
+StageEnd stage_end(const StageConfig& stage, const Loading& loading) {
+  StageEnd end;
+  if (const std::shared_ptr<TriaxialLoading> triaxial = loading.triaxial) {
+    end.kind = StageEnd::Kind::measure;
+    end.measure_name = "axial strain";
+    const double target = stage.axial_strain;
+    end.fraction = [triaxial, target](const SimulationState& st) { return triaxial->axial_strain(st) / target; };
+    end.wall_seconds = stage.wall_time;
+  } else if (loading.servo) {
+    end.kind = StageEnd::Kind::unforeseeable;
+  }
+  return end;
+}
+
 //! The stage's outputs (thermo, distributions, snapshots, checkpoints), added to `simulation`.
 //! Returns the stage and servo state that a checkpoint of this stage carries.
 CheckpointOutput::ExtrasSource add_stage_outputs(const RunConfig& config, const StageStart& at, const Loading& loading,
@@ -392,10 +429,12 @@ CheckpointOutput::ExtrasSource add_stage_outputs(const RunConfig& config, const 
   const StageConfig& stage = config.stages[at.s];
   const std::shared_ptr<TriaxialLoading> triaxial = loading.triaxial;
   // Every rank computes the (collective) thermo values; rank 0 prints and writes them.
-  simulation.add_module(std::make_shared<ThermoOutput>(config.output.thermo_interval,
-                                                       rank == 0 ? outputs.thermo_csv : std::string(), at.first_step,
-                                                       stage.steps, rank == 0,
-                                                       stage_columns(config, at, sizes, contacts), outputs.series));
+  const auto thermo = std::make_shared<ThermoOutput>(config.output.thermo_interval,
+                                                     rank == 0 ? outputs.thermo_csv : std::string(), at.first_step,
+                                                     stage.steps, rank == 0, stage_columns(config, at, sizes, contacts),
+                                                     outputs.series);
+  thermo->set_stage_end(stage_end(stage, loading));
+  simulation.add_module(thermo);
   if (triaxial && !config.output.distribution_strains.empty())
     simulation.add_module(std::make_shared<DistributionOutput>(
         outputs.directory.string(), config.output.distribution_strains, config.output.distribution_bin,
@@ -460,16 +499,21 @@ void report_stage_end(const RunConfig& config, const StageConfig& stage, const L
 
 //! A checkpoint at the end of stage s starts the next one afresh (a series of runs branching from
 //! one prepared sample: same checkpoint, other settings for the later stages).
-void write_stage_checkpoint(std::size_t s, const RunOutputs& outputs, const Simulation& simulation,
-                            const ContactModule& contacts) {
+void write_stage_checkpoint(std::size_t s, std::size_t stages, const RunOutputs& outputs,
+                            const Simulation& simulation, const ContactModule& contacts) {
   CheckpointExtras e;
   e.numbers["stage"] = static_cast<double>(s);
   e.numbers["stage_first_step"] = static_cast<double>(simulation.state().step);
   e.numbers["stage_complete"] = 1.0;
   const std::string path = outputs.checkpoints->write(simulation.state(), contacts, e);
-  std::printf("  end of stage %zu: checkpoint %s (--restart it to run stage %zu on, with other settings "
-              "if wanted)\n",
-              s + 1, path.c_str(), s + 2);
+  if (s + 1 < stages)
+    std::printf("  end of stage %zu: checkpoint %s (--restart it to run stage %zu on, with other settings "
+                "if wanted)\n",
+                s + 1, path.c_str(), s + 2);
+  else  // the last stage: a restart from it runs only the stages that a deck adds after this one
+    std::printf("  end of stage %zu, the last: checkpoint %s (the state at the end of the run; --restart it "
+                "with a deck of more than %zu stages to go on from here)\n",
+                s + 1, path.c_str(), stages);
 }
 
 //! Stage s, from its modules to its report. `resumed`: the checkpoint taken in the middle of this
@@ -502,6 +546,7 @@ bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed
   const PhaseTimes before = contacts->phase_times();
   FencedClock stage_clock;
   const std::int64_t taken = simulation.run(remaining);
+  clear_progress_line();
   print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state());
   summary.steps += taken;
   if (outputs.series) outputs.series->write();
@@ -512,10 +557,12 @@ bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed
     std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(), path.c_str(),
                 static_cast<long long>(simulation.state().step), outputs.directory.string().c_str());
     summary.stopped_early = true;
+    summary.out_of_time = out_of_time;
     return false;
   }
   report_stage_end(config, stage, loading, taken, sizes, simulation, *contacts);
-  if (config.output.stage_checkpoints) write_stage_checkpoint(s, outputs, simulation, *contacts);
+  if (config.output.stage_checkpoints)
+    write_stage_checkpoint(s, config.stages.size(), outputs, simulation, *contacts);
   return true;
 }
 
@@ -532,6 +579,8 @@ void keep_stopped_state(const RunOutputs& outputs, Simulation& simulation, int r
     write_lammps_data(path, failed.box, all, "polydem state at safety stop");
     std::fprintf(stderr, "polydem: state at the stop written to %s\n", path.c_str());
   }
+  // Every rank ends with the same error at about the same time: main() reports it once.
+  MPI_Barrier(MPI_COMM_WORLD);
 }
 
 //! The stages from the first one to run (0 for a fresh run; a checkpoint's own stage, or the one

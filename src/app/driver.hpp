@@ -11,9 +11,12 @@ struct RunSummary {
   std::int64_t steps = 0;
   double timestep = 0.0;
   bool stopped_early = false;  //!< by a signal or a wall-time budget, after writing a checkpoint
+  bool out_of_time = false;    //!< stopped_early by a triaxial stage's wall-time budget (else by a signal)
 };
 
-//! Everything that can fail on bad input fails before the output directory is touched.
+//! Everything that can fail on bad input fails before the output directory is touched: a deck
+//! problem as std::invalid_argument, a refused data file, sample or checkpoint as DataError
+//! (app/exit_status.hpp), a safety stop as SafetyStop.
 //! `restart`: a checkpoint file or an output directory (its newest checkpoint), or empty.
 RunSummary run_simulation(const RunConfig& config, const std::string& restart = "");
 
