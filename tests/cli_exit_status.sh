@@ -103,6 +103,6 @@ expect 6 "wall-time budget, restarted" "$exe" "$src/inputs/demo.toml" --set samp
 "$exe" "$quick" "${small[@]}" --set stage.1.steps=20 --set stage.2.steps=20 --set output.stage_checkpoints=true \
   --set output.directory='"l"' > l.log
 grep -q "end of stage 1: checkpoint .* to run stage 2 on" l.log || { echo "stage 1's message"; cat l.log; exit 1; }
-grep -q "end of stage 2, the last: checkpoint" l.log || { echo "last stage's message"; cat l.log; exit 1; }
+grep -q "end of stage 2: checkpoint .* (the last stage: " l.log || { echo "last stage's message"; cat l.log; exit 1; }
 ! grep -q "stage 3" l.log || { echo "a stage 3 that does not exist"; cat l.log; exit 1; }
 echo "cli_exit_status: ok"

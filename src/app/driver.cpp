@@ -511,8 +511,8 @@ void write_stage_checkpoint(std::size_t s, std::size_t stages, const RunOutputs&
                 "if wanted)\n",
                 s + 1, path.c_str(), s + 2);
   else  // the last stage: a restart from it runs only the stages that a deck adds after this one
-    std::printf("  end of stage %zu, the last: checkpoint %s (the state at the end of the run; --restart it "
-                "with a deck of more than %zu stages to go on from here)\n",
+    std::printf("  end of stage %zu: checkpoint %s (the last stage: the state at the end of the run; --restart "
+                "it with a deck of more than %zu stages to go on from here)\n",
                 s + 1, path.c_str(), stages);
 }
 
