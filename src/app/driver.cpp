@@ -571,6 +571,7 @@ bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed
 //! After a safety stop: the state that failed the check is kept for inspection (the error then
 //! goes up).
 void keep_stopped_state(const RunOutputs& outputs, Simulation& simulation, int rank) {
+  clear_progress_line();
   if (outputs.series) outputs.series->write();
   SimulationState& failed = simulation.state();
   const std::string path = (outputs.directory / "final.data").string();

@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "analysis/progress.hpp"
 #include "app/cli.hpp"
 #include "app/config.hpp"
 #include "app/driver.hpp"
@@ -106,6 +107,7 @@ int main(int argc, char** argv) {
     status = code(polydem::app::exit_status_of(e));
   }
   if (failed) {
+    polydem::app::clear_progress_line();  // a progress line the error would otherwise continue
     std::fflush(stdout);
     // One message: rank 0's when every rank failed alike, else each failing rank's own (with its
     // number); the ranks still waiting for a failed one are ended by MPI_Abort.
