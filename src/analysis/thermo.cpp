@@ -1,10 +1,12 @@
 #include "analysis/thermo.hpp"
 
+#include "io/atomic_file.hpp"
 #include "run/rank_reduce.hpp"
 
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
@@ -47,14 +49,21 @@ ThermoOutput::ThermoOutput(std::int64_t interval, const std::string& csv_path, s
         std::find(extra_.terminal.begin(), extra_.terminal.end(), extra_.names[k]) != extra_.terminal.end())
       terminal_.push_back(k);
   if (!csv_path.empty()) {
+    csv_path_ = csv_path;
     const bool fresh = !std::ifstream(csv_path).good();
+    errno = 0;
     csv_.open(csv_path, std::ios::app);
+    if (!csv_) throw_write_error("open", csv_path, errno);
     if (fresh) {
       for (std::size_t k = 0; k < names_.size(); ++k) csv_ << (k ? "," : "") << names_[k];
       csv_ << "\n";
     }
     csv_ << std::setprecision(12);
   }
+}
+
+void ThermoOutput::check_csv() const {
+  if (!csv_) throw_write_error("write", csv_path_, errno);
 }
 
 void ThermoOutput::setup(SimulationState& state) {
@@ -87,11 +96,13 @@ void ThermoOutput::write(const SimulationState& state) {
     std::fflush(stdout);
   }
   if (csv_.is_open()) {
+    errno = 0;
     csv_ << state.step << "," << state.time << "," << t.kinetic_translational << "," << t.kinetic_rotational
          << "," << state.box.volume();
     for (double v : extra) csv_ << "," << v;
     csv_ << "\n";
     csv_.flush();
+    check_csv();
   }
   if (series_) {
     std::vector<double> row{static_cast<double>(state.step), state.time, t.kinetic_translational,

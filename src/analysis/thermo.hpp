@@ -57,6 +57,9 @@ class ThermoOutput : public StepModule {
   std::vector<std::string> names_;  //!< every column, as in the CSV header
   std::vector<std::size_t> terminal_;  //!< indices of extra columns printed
   std::ofstream csv_;
+  std::string csv_path_;
+  //! Throws WriteError naming thermo.csv and the OS reason when the stream failed.
+  void check_csv() const;
   std::chrono::steady_clock::time_point start_, last_progress_;
   bool tty_;
 };
