@@ -167,7 +167,7 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
 
   const std::string temporary = h5::temporary_name(path, MPI_COMM_NULL);
   try {
-    h5::File f = h5::File::create(temporary, MPI_COMM_NULL);
+    h5::File f = h5::File::create(temporary, MPI_COMM_NULL, path);
     const h5::RowBlock particles{0, static_cast<std::int64_t>(p.size()), static_cast<std::int64_t>(p.size())};
     const auto block = [](std::size_t rows) {
       return h5::RowBlock{0, static_cast<std::int64_t>(rows), static_cast<std::int64_t>(rows)};

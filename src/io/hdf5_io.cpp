@@ -1,11 +1,17 @@
 #include "io/hdf5_io.hpp"
 
 #include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
+
+#include "io/atomic_file.hpp"
 
 namespace polydem::app::h5 {
 
@@ -30,31 +36,133 @@ QuietErrors::QuietErrors() {
 }
 QuietErrors::~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, function_, data_); }
 
-void File::fail(const std::string& what) const { throw std::runtime_error("HDF5 file '" + path_ + "': " + what); }
+namespace {
 
-File File::create(const std::string& path, MPI_Comm comm) {
+//! HDF5's own printing of its error stack, off once for the process: polydem reports each error
+//! once, as an exception naming the file.
+void silence_hdf5_errors() {
+  static const bool silenced = H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0;
+  (void)silenced;
+}
+
+herr_t find_reason(unsigned, const H5E_error2_t* e, void* data) {
+  auto* reason = static_cast<std::string*>(data);
+  if (!e || !e->desc) return 0;
+  // The MPI-IO driver records the MPI error string (a candidate, unless an OS word follows).
+  if (e->min_num == H5E_MPIERRSTR && reason->empty()) *reason = e->desc;
+  // The POSIX drivers put "errno = 28, error message = 'No space left on device'" in the text.
+  const std::string desc = e->desc;
+  const auto at = desc.find("error message = '");
+  if (at != std::string::npos) {
+    const auto from = at + 17, to = desc.find('\'', from);
+    *reason = desc.substr(from, to == std::string::npos ? std::string::npos : to - from);
+    return 1;  // the first (innermost) such entry is the OS's word
+  }
+  return 0;
+}
+
+//! The OS reason recorded on HDF5's error stack, if any (then the stack is cleared).
+std::string hdf5_reason() {
+  std::string reason;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, find_reason, &reason);
+  H5Eclear2(H5E_DEFAULT);
+  return reason;
+}
+
+}  // namespace
+
+File::~File() {
+  if (parallel_ && failed_) {
+    transfer_.release();
+    file_.release();
+  }
+}
+
+//! MPI-IO keeps no errno (Open MPI's ompio says nothing, ROMIO "MPI_ERR_IO"): after a failed
+//! write to `path`, the likely OS reason by looking: a file size limit reached (EFBIG), no space
+//! left on its file system (ENOSPC), a directory not writable; 0 when none of these shows.
+static int probe_write_failure(const std::string& path, hid_t id) {
+  struct rlimit limit {};
+  struct stat file {};
+  haddr_t needed = 0;  // the size HDF5 means the file to have
+  if (id < 0 || H5Fget_eoa(id, &needed) < 0) needed = 0;
+  if (::getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY &&
+      ((::stat(path.c_str(), &file) == 0 && static_cast<rlim_t>(file.st_size) >= limit.rlim_cur) ||
+       static_cast<rlim_t>(needed) > limit.rlim_cur))
+    return EFBIG;
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string directory = parent.empty() ? std::string(".") : parent.string();
+  struct statvfs fs {};
+  if (::statvfs(directory.c_str(), &fs) == 0 && fs.f_bavail == 0) return ENOSPC;
+  if (::access(directory.c_str(), W_OK) != 0) return errno;
+  return 0;
+}
+
+void File::check(bool ok, const std::string& what) const {
+  if (!parallel_) {
+    if (!ok) fail(what);
+    return;
+  }
+  int mine = ok ? 1 : 0, all = 0;
+  MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, comm_);
+  if (all == 0) {
+    failed_ = true;
+    if (ok) fail(what + " (failed on another rank)");
+    std::string reason = hdf5_reason();
+    const int err = probe_write_failure(path_, file_.get());
+    if (err != 0) reason = os_reason(err) + (reason.empty() ? "" : " (" + reason + ")");
+    throw std::runtime_error("HDF5 file '" + shown_ + "': " + what + (reason.empty() ? "" : ": " + reason));
+  }
+}
+
+void File::fail(const std::string& what) const {
+  if (parallel_) failed_ = true;
+  const std::string reason = hdf5_reason();
+  const std::string& name = shown_.empty() ? path_ : shown_;
+  throw std::runtime_error("HDF5 file '" + name + "': " + what + (reason.empty() ? "" : ": " + reason));
+}
+
+File File::create(const std::string& path, MPI_Comm comm, const std::string& shown) {
+  silence_hdf5_errors();
   File f;
   f.path_ = path;
+  f.shown_ = shown.empty() ? path : shown;
   QuietErrors quiet;
   Handle access(H5Pcreate(H5P_FILE_ACCESS));
-  if (comm != MPI_COMM_NULL) {
+  int ranks = 1;
+  if (comm != MPI_COMM_NULL) MPI_Comm_size(comm, &ranks);
+  if (ranks == 1) {
+    // In memory, grown 1 MiB at a time, never written by HDF5 (close() writes the image).
+    if (H5Pset_fapl_core(access, 1 << 20, 0) < 0) f.fail("cannot set up an in-memory file");
+    f.in_memory_ = true;
+  } else {
 #ifdef H5_HAVE_PARALLEL
     if (H5Pset_fapl_mpio(access, comm, MPI_INFO_NULL) < 0) f.fail("cannot set up MPI-IO access");
     f.transfer_ = Handle(H5Pcreate(H5P_DATASET_XFER));
     if (H5Pset_dxpl_mpio(f.transfer_, H5FD_MPIO_COLLECTIVE) < 0) f.fail("cannot set up collective transfers");
     f.parallel_ = true;
+    f.comm_ = comm;
 #else
-    int ranks = 1;
-    MPI_Comm_size(comm, &ranks);
-    if (ranks > 1) f.fail("this HDF5 library has no MPI-IO; install libhdf5-openmpi-dev for parallel output");
+    f.fail("this HDF5 library has no MPI-IO; install libhdf5-openmpi-dev for parallel output");
 #endif
   }
+  errno = 0;
   f.file_ = Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access));
-  if (f.file_.get() < 0) f.fail("cannot create the file (directory missing or not writable?)");
+  int created = f.file_.get() >= 0 ? 1 : 0;
+  if (f.parallel_) MPI_Allreduce(MPI_IN_PLACE, &created, 1, MPI_INT, MPI_MIN, comm);
+  if (!created) {
+    f.failed_ = true;
+    const int err = errno;
+    std::string reason = hdf5_reason();
+    if (reason.empty() && err != 0) reason = os_reason(err);
+    throw WriteError("cannot create '" + f.shown_ + "'" + (f.shown_ != path ? " (as '" + path + "')" : "") + ": " +
+                     (reason.empty() ? "directory missing or not writable?" : reason));
+  }
   return f;
 }
 
 File File::open_read(const std::string& path) {
+  silence_hdf5_errors();
   File f;
   f.path_ = path;
   QuietErrors quiet;
@@ -71,15 +179,26 @@ File File::open_read(const std::string& path) {
 
 void File::close() {
   if (file_.get() < 0) return;
-  if (H5Fflush(file_, H5F_SCOPE_GLOBAL) < 0) fail("flush failed");
+  check(H5Fflush(file_, H5F_SCOPE_GLOBAL) >= 0, "flush failed");
   transfer_ = Handle();
+  if (in_memory_) {
+    // The whole file as bytes, then closed in memory (cannot fail on the disk), then written.
+    const ssize_t size = H5Fget_file_image(file_, nullptr, 0);
+    if (size < 0) fail("cannot take the file image");
+    std::vector<char> image(static_cast<std::size_t>(size));
+    if (H5Fget_file_image(file_, image.data(), image.size()) != size) fail("cannot take the file image");
+    if (H5Fclose(file_.release()) < 0) fail("close failed");
+    write_whole_file(path_, image.data(), image.size(), shown_);
+    return;
+  }
   // Closing writes the last metadata: its failure is a failed write.
-  if (H5Fclose(file_.release()) < 0) fail("close failed");
+  const bool closed = H5Fclose(file_.release()) >= 0;
+  check(closed, "close failed");
 }
 
 Handle File::create_group(const std::string& name) const {
   Handle g(H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  if (g.get() < 0) fail("cannot create group /" + name);
+  check(g.get() >= 0, "cannot create group /" + name);
   return g;
 }
 
@@ -100,7 +219,7 @@ namespace {
 void write_attribute_raw(const File& f, hid_t object, const std::string& name, hid_t type, hid_t space,
                          const void* data) {
   Handle a(H5Acreate2(object, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT));
-  if (a.get() < 0 || H5Awrite(a, type, data) < 0) f.fail("cannot write attribute '" + name + "'");
+  f.check(a.get() >= 0 && H5Awrite(a, type, data) >= 0, "cannot write attribute '" + name + "'");
 }
 
 Handle open_attribute(const File& f, hid_t object, const std::string& name) {
@@ -134,7 +253,7 @@ void write_rows_raw(const File& f, hid_t group, const std::string& name, const R
   const hsize_t dims[2] = {static_cast<hsize_t>(block.total), static_cast<hsize_t>(columns)};
   Handle file_space(H5Screate_simple(rank, dims, nullptr));
   Handle d(H5Dcreate2(group, name.c_str(), type, file_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  if (d.get() < 0) f.fail("cannot create dataset '" + name + "'");
+  f.check(d.get() >= 0, "cannot create dataset '" + name + "'");
   if (block.total == 0) return;  // every rank agrees: nothing to transfer
   const hsize_t start[2] = {static_cast<hsize_t>(block.offset), 0};
   const hsize_t count[2] = {static_cast<hsize_t>(block.count), static_cast<hsize_t>(columns)};
@@ -149,8 +268,8 @@ void write_rows_raw(const File& f, hid_t group, const std::string& name, const R
     H5Sselect_none(memory_space);
     data = &dummy;
   }
-  if (H5Dwrite(d, type, memory_space, file_space, f.transfer(), data) < 0)
-    f.fail("cannot write dataset '" + name + "'");
+  f.check(H5Dwrite(d, type, memory_space, file_space, f.transfer(), data) >= 0,
+          "cannot write dataset '" + name + "'");
 }
 
 Handle open_dataset(const File& f, hid_t group, const std::string& name, int columns, hsize_t& rows) {
@@ -327,17 +446,19 @@ void publish(const std::string& temporary, const std::string& path, MPI_Comm com
     MPI_Barrier(comm);  // every rank has closed its part of the file
     MPI_Comm_rank(comm, &rank);
   }
-  int ok = 1;
+  int ok = 1, err = 0;
   if (rank == 0) {
     fsync_path(temporary);
     ok = std::rename(temporary.c_str(), path.c_str()) == 0;
+    if (!ok) err = errno;
     if (ok) {
       const std::filesystem::path parent = std::filesystem::path(path).parent_path();
       fsync_path(parent.empty() ? std::string(".") : parent.string());  // the rename itself
     }
   }
   if (comm != MPI_COMM_NULL) MPI_Bcast(&ok, 1, MPI_INT, 0, comm);
-  if (!ok) throw std::runtime_error("cannot rename '" + temporary + "' to '" + path + "'");
+  if (comm != MPI_COMM_NULL) MPI_Bcast(&err, 1, MPI_INT, 0, comm);
+  if (!ok) throw WriteError("cannot rename '" + temporary + "' to '" + path + "': " + os_reason(err));
 }
 
 std::int64_t dataset_rows(const File& f, hid_t group, const std::string& name) {

@@ -3,6 +3,12 @@
 //! errors as std::runtime_error naming the file, typed attributes, and row-block datasets that
 //! every rank of a communicator writes collectively (its rows at an offset, MPI-IO).
 //!
+//! A file of one process (no communicator, or one of a single rank) is built in memory (HDF5's
+//! core driver, no backing store) and written out by close() with plain POSIX calls: HDF5 never
+//! meets a failing write, so a full disk is a WriteError naming the file and the OS reason, never
+//! a half-closed HDF5 file (HDF5 1.10 crashes closing one at exit). The price: the file's size
+//! in memory while it is written. HDF5's own error printing is off (errors become exceptions).
+//!
 //! Included by .cpp files only: hdf5.h never reaches code that nvcc compiles for the device.
 #include <hdf5.h>
 #include <mpi.h>
@@ -62,8 +68,10 @@ class QuietErrors {
 class File {
  public:
   //! Creates (truncates) `path`. With a communicator of more than one rank the file is opened
-  //! with the MPI-IO driver and every call below is collective over it.
-  static File create(const std::string& path, MPI_Comm comm);
+  //! with the MPI-IO driver and every call below is collective over it; otherwise it is built in
+  //! memory and written to `path` by close(). `shown`: the name for messages (the final name of
+  //! a temporary `path`; default `path`).
+  static File create(const std::string& path, MPI_Comm comm, const std::string& shown = "");
   //! Opens `path` read-only on this process alone; throws naming the file when it is missing
   //! or not a readable HDF5 file (truncated, overwritten).
   static File open_read(const std::string& path);
@@ -74,7 +82,8 @@ class File {
   //! Dataset transfer properties: collective MPI-IO when parallel, default otherwise.
   hid_t transfer() const { return parallel_ ? transfer_.get() : H5P_DEFAULT; }
   //! Flushes to the file system and closes (collective when parallel). Every group and dataset
-  //! handle of the file must be closed before.
+  //! handle of the file must be closed before. A file built in memory is written to its path
+  //! here; on failure the partial file is removed and WriteError names it and the OS reason.
   void close();
 
   //! Creates the group `name` (may be nested: "a/b" needs "a" first).
@@ -83,11 +92,24 @@ class File {
   bool has(const std::string& name) const;
 
   [[noreturn]] void fail(const std::string& what) const;
+  //! After a collective call: every rank learns whether it succeeded on all (parallel files;
+  //! a failure on one rank alone would leave the others waiting in the next collective), and
+  //! all throw together when not. Serial files: fail(what) when !ok.
+  void check(bool ok, const std::string& what) const;
+
+  File() = default;
+  File(File&&) = default;
+  File& operator=(File&&) = default;
+  //! A parallel file whose write failed is not closed (H5Fclose is collective and would write
+  //! again); the run ends (MPI_Abort) after such an error anyway.
+  ~File();
 
  private:
-  std::string path_;
+  std::string path_, shown_;
   Handle file_, transfer_;
-  bool parallel_ = false;
+  MPI_Comm comm_ = MPI_COMM_NULL;
+  bool parallel_ = false, in_memory_ = false;
+  mutable bool failed_ = false;
 };
 
 // Attributes on a file or group (collective when parallel: every rank passes the same value).
@@ -130,7 +152,8 @@ std::vector<std::string> read_strings(const File& f, hid_t group, const std::str
 //! Atomic appearance of a file that several ranks write: the temporary name every rank of
 //! `comm` uses for `path` (rank 0's process id in it), and, after all ranks closed it, the
 //! publication: barrier, rank 0 fsyncs the file, renames it over `path` and fsyncs the
-//! directory; every rank throws if that failed. MPI_COMM_NULL: this process alone.
+//! directory; every rank throws (WriteError, with the OS reason) if that failed. MPI_COMM_NULL:
+//! this process alone.
 std::string temporary_name(const std::string& path, MPI_Comm comm);
 void publish(const std::string& temporary, const std::string& path, MPI_Comm comm);
 

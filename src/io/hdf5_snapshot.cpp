@@ -71,7 +71,7 @@ SnapshotWriter::SnapshotWriter(std::string directory, MPI_Comm comm, Series seri
     : directory_(std::move(directory)), comm_(comm) {
   MPI_Comm_rank(comm_, &rank_);
   if (rank_ == 0) {
-    fs::create_directories(directory_);
+    create_output_directory(directory_);
     for (const auto& entry : fs::directory_iterator(directory_)) {
       const std::string name = entry.path().filename().string();
       if (!std::regex_match(name, snapshot_pattern())) continue;
@@ -118,8 +118,8 @@ std::string SnapshotWriter::write(const SimulationState& state, const physics::C
   const std::string temporary = h5::temporary_name(path, comm_);
   const h5::RowBlock particle_rows = h5::row_block(static_cast<std::int64_t>(p.size()), comm_);
   const h5::RowBlock contact_rows = h5::row_block(records.count, comm_);
-  {
-    h5::File f = h5::File::create(temporary, comm_);
+  try {
+    h5::File f = h5::File::create(temporary, comm_, path);
     h5::write_attribute(f, f.id(), "format_version", kSnapshotFormatVersion);
     h5::write_attribute(f, f.id(), "units", std::string("SI"));
     h5::write_attribute(f, f.id(), "step", static_cast<std::int64_t>(state.step));
@@ -152,6 +152,11 @@ std::string SnapshotWriter::write(const SimulationState& state, const physics::C
       h5::write_rows(f, g, "branch", contact_rows, 3, flatten(records.branch).data());
     }
     f.close();
+  } catch (...) {
+    // A parallel file is on disk already: no partial snapshot stays behind. (A one-rank file is
+    // built in memory and close() removes what it could not write.)
+    if (rank_ == 0) std::remove(temporary.c_str());
+    throw;
   }
   h5::publish(temporary, path, comm_);
 

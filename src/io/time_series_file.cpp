@@ -61,7 +61,7 @@ void TimeSeriesFile::write() {
   if (rows_ == rows_written_ && rows_ > 0) return;
   const std::string temporary = h5::temporary_name(path_, MPI_COMM_NULL);
   {
-    h5::File f = h5::File::create(temporary, MPI_COMM_NULL);
+    h5::File f = h5::File::create(temporary, MPI_COMM_NULL, path_);
     std::string joined;
     for (const std::string& n : names_) joined += (joined.empty() ? "" : ",") + n;
     const h5::Handle g = f.create_group("series");
