@@ -1,6 +1,7 @@
 #include "app/driver.hpp"
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -12,6 +13,7 @@
 #include "app/signals.hpp"
 #include "comm/distribute.hpp"
 #include "core/fenced_clock.hpp"
+#include "io/atomic_file.hpp"
 #include "io/checkpoint_distribute.hpp"
 #include "io/checkpoint_restore.hpp"
 #include "io/checkpoint_writer.hpp"
@@ -180,7 +182,7 @@ SizeStatistics sample_sizes(const HostParticles& on_root, int rank) {
 std::filesystem::path prepare_output(const RunConfig& config, RunStart& start, const comm::Decomposition& decomposition,
                                      int rank, int ranks) {
   const std::filesystem::path out_dir(config.output.directory);
-  std::filesystem::create_directories(out_dir);
+  create_output_directory(out_dir.string());
   InitialState& initial = start.initial;
   if (!start.checkpoint && rank == 0)
     write_lammps_data((out_dir / "initial.data").string(), initial.box, initial.particles,
@@ -534,6 +536,34 @@ void keep_stopped_state(const RunOutputs& outputs, Simulation& simulation, int r
   }
 }
 
+//! After a write the OS refused (full disk, file size limit) on one rank: the state is saved as
+//! final.data if that still fits, and the error goes up saying where it is (or that it could
+//! not be saved) and which checkpoint a restart would take. On several ranks the failure may be
+//! one rank's alone while the others wait in a collective: the error goes up as it is (main ends
+//! every rank).
+[[noreturn]] void keep_state_after_write_error(const WriteError& error, const RunOutputs& outputs,
+                                               Simulation& simulation, int ranks) {
+  if (ranks > 1) throw error;
+  SimulationState& state = simulation.state();
+  const std::string path = (outputs.directory / "final.data").string();
+  const std::string step = std::to_string(static_cast<long long>(state.step));
+  std::string where;
+  try {
+    const HostParticles all = state.particles.copy_to_host();
+    write_lammps_data(path, state.box, all, "polydem state at step " + step + ", after a failed write");
+    where = "the state at step " + step + " is saved in " + path;
+  } catch (const std::exception& e) {
+    where = "the state at step " + step + " could not be saved either (" + e.what() + ")";
+  }
+  try {
+    where += "; the newest complete checkpoint is " + latest_checkpoint(outputs.directory.string()) +
+             " (--restart " + outputs.directory.string() + ")";
+  } catch (const std::exception&) {
+    where += "; no checkpoint was written";
+  }
+  throw WriteError(std::string(error.what()) + "; " + where);
+}
+
 //! The stages from the first one to run (0 for a fresh run; a checkpoint's own stage, or the one
 //! after it for a stage-end checkpoint) to the last one or an early stop.
 void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const SizeStatistics& sizes,
@@ -551,6 +581,8 @@ void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const Siz
   } catch (const SafetyStop&) {
     keep_stopped_state(outputs, simulation, rank);
     throw;
+  } catch (const WriteError& e) {
+    keep_state_after_write_error(e, outputs, simulation, ranks_of(MPI_COMM_WORLD));
   }
 }
 
@@ -577,6 +609,9 @@ RunSummary run_simulation(const RunConfig& config, const std::string& restart) {
   // 1. Check: everything that can fail on bad input or a bad checkpoint fails here, before any
   // output (but for restore_contacts in phase 3, see make_contacts).
   check_deck_for_ranks(config, ranks);
+  // A file size limit (ulimit -f) then fails the write with EFBIG, reported like a full disk,
+  // instead of killing the process with a core dump.
+  std::signal(SIGXFSZ, SIG_IGN);
   RunStart start = restart.empty() ? make_sample(config, rank) : read_restart(config, restart, rank, ranks);
   const comm::Decomposition decomposition(MPI_COMM_WORLD, config.domain.grid, start.initial.box);
   const SizeStatistics sizes = sample_sizes(start.initial.particles, rank);
