@@ -129,7 +129,7 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
     try {
       checkpoint = load_checkpoint(path);
     } catch (const std::exception& e) {
-      why = e.what();
+      why = e.what() + restart_alternatives(path);  // the intact ones beside it, by name
     }
   }
   int failed = rank == 0 && !checkpoint ? 1 : 0;

@@ -47,7 +47,7 @@ CheckpointWriter::CheckpointWriter(std::string directory, int keep, MPI_Comm com
   if (keep_ < 1) throw std::invalid_argument("CheckpointWriter: keep at least one checkpoint");
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);
-  if (rank == 0) fs::create_directories(directory_);
+  if (rank == 0) create_output_directory(directory_);
 }
 
 std::string CheckpointWriter::file_name(std::int64_t step) {
@@ -153,6 +153,44 @@ std::string latest_checkpoint(const std::string& directory) {
   if (!(in >> name) || name.empty())
     throw std::runtime_error("no checkpoint in '" + directory + "' ('" + pointer + "' is missing or empty)");
   return directory + "/" + name;
+}
+
+}  // namespace polydem::app
+
+namespace polydem::app {
+
+std::vector<std::string> intact_checkpoints(const std::string& directory, const std::string& except) {
+  std::vector<std::pair<std::int64_t, std::string>> found;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(directory, ec)) {
+    std::smatch m;
+    const std::string file = entry.path().filename().string();
+    if (!std::regex_match(file, m, checkpoint_pattern())) continue;
+    if (fs::equivalent(entry.path(), except, ec)) continue;
+    found.emplace_back(std::stoll(m[1].str()), (fs::path(directory) / file).string());
+  }
+  std::sort(found.rbegin(), found.rend());
+  std::vector<std::string> intact;
+  for (const auto& [step, path] : found) {
+    try {
+      load_checkpoint(path);
+      intact.push_back(path);
+    } catch (const std::exception&) {
+      // damaged too: not offered
+    }
+  }
+  return intact;
+}
+
+std::string restart_alternatives(const std::string& damaged) {
+  const fs::path parent = fs::path(damaged).parent_path();
+  const std::string directory = parent.empty() ? std::string(".") : parent.string();
+  const std::vector<std::string> intact = intact_checkpoints(directory, damaged);
+  if (intact.empty()) return "; no other intact checkpoint in '" + directory + "'";
+  std::string list;
+  for (const std::string& p : intact) list += (list.empty() ? "" : ", ") + p;
+  return "; intact older checkpoint" + std::string(intact.size() > 1 ? "s: " : ": ") + list +
+         "; restart from one with --restart " + intact.front();
 }
 
 }  // namespace polydem::app

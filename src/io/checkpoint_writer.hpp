@@ -15,6 +15,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "io/checkpoint.hpp"
 
@@ -63,5 +64,14 @@ class CheckpointOutput : public StepModule {
 
 //! The path DIR/latest names. Throws std::runtime_error when there is none.
 std::string latest_checkpoint(const std::string& directory);
+
+//! The checkpoint files of `directory` other than `except` that load without error, newest
+//! first (what a restart can take when the newest is damaged). Reads each one whole.
+std::vector<std::string> intact_checkpoints(const std::string& directory, const std::string& except);
+
+//! For the message refusing the damaged checkpoint `damaged`: the intact ones beside it and how to
+//! restart from one ("; intact older checkpoints: A, B; restart from one with --restart A"), or
+//! that there is none.
+std::string restart_alternatives(const std::string& damaged);
 
 }  // namespace polydem::app
