@@ -2,11 +2,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "io/atomic_file.hpp"
 
@@ -29,9 +31,32 @@ std::string strip_comment(const std::string& line) {
   throw std::runtime_error(path + ":" + std::to_string(line) + ": LAMMPS data file: " + what);
 }
 
+//! The words of `ls` not read yet ("" when none): anything after the fields of a line is an error.
+std::string rest_of(std::istringstream& ls) {
+  std::string rest, word;
+  while (ls >> word) rest += (rest.empty() ? "" : " ") + word;
+  return rest;
+}
+
+//! Whether `word` is a whole integer (an image flag): optional sign, digits only.
+bool is_integer(const std::string& word, int& value) {
+  std::size_t used = 0;
+  try {
+    const long v = std::stol(word, &used);
+    if (used != word.size() || v < -1000000000L || v > 1000000000L) return false;
+    value = static_cast<int>(v);
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 }  // namespace
 
 LammpsData read_lammps_data(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw std::runtime_error("LAMMPS data file '" + path + "' is a directory, not a file");
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot open LAMMPS data file '" + path + "'");
   LammpsData data;
@@ -89,8 +114,22 @@ LammpsData read_lammps_data(const std::string& path) {
       Vec3 x;
       if (!(ls >> id >> type >> diameter >> density >> x[0] >> x[1] >> x[2]))
         fail(path, line_no, "expected 'id type diameter density x y z [ix iy iz]'");
+      if (id <= 0) fail(path, line_no, "atom id " + std::to_string(id) + ": ids must be positive");
+      // Optional image flags: none or three integers, nothing after them.
       int image[3] = {0, 0, 0};
-      ls >> image[0] >> image[1] >> image[2];  // optional image flags
+      std::vector<std::string> extra;
+      for (std::string word; ls >> word;) extra.push_back(word);
+      if (!extra.empty()) {
+        if (extra.size() < 3 || !is_integer(extra[0], image[0]) || !is_integer(extra[1], image[1]) ||
+            !is_integer(extra[2], image[2])) {
+          std::string got;
+          for (const std::string& w : extra) got += (got.empty() ? "" : " ") + w;
+          fail(path, line_no, "after 'id type diameter density x y z' only three integer image flags may follow, got '" +
+                                  got + "'");
+        }
+        if (extra.size() > 3)
+          fail(path, line_no, "unexpected text after the image flags: '" + extra[3] + "'");
+      }
       if (!(diameter > 0.0) || !(density > 0.0))
         fail(path, line_no, "diameter and density must be positive (point particles are not supported)");
       if (index_of.count(id)) fail(path, line_no, "duplicate atom id " + std::to_string(id));
@@ -103,6 +142,8 @@ LammpsData read_lammps_data(const std::string& path) {
       double v[6];
       if (!(ls >> id >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5]))
         fail(path, line_no, "expected 'id vx vy vz wx wy wz'");
+      const std::string rest = rest_of(ls);
+      if (!rest.empty()) fail(path, line_no, "unexpected text after 'id vx vy vz wx wy wz': '" + rest + "'");
       auto it = index_of.find(id);
       if (it == index_of.end()) fail(path, line_no, "velocity for unknown atom id " + std::to_string(id));
       for (int d = 0; d < 3; ++d) {
