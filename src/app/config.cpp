@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <system_error>
 
 #include "io/dump_output.hpp"
 #include "app/input_reader.hpp"
@@ -24,6 +26,9 @@ void read_material(TableReader t, MaterialConfig& m) {
 
 void read_sample(TableReader t, SampleConfig& s) {
   s.file = t.string("file", "");
+  std::error_code ec;
+  if (!s.file.empty() && std::filesystem::is_directory(s.file, ec))
+    throw InputError(t.where("file") + ": [sample] file = '" + s.file + "' is a directory, not a LAMMPS data file");
   if (!s.file.empty()) {
     if (t.has("frozen_types"))
       for (auto type : t.integer_list("frozen_types", IntRange{1, 1000000})) s.frozen_types.push_back(static_cast<int>(type));
