@@ -136,6 +136,19 @@ add_test(NAME cli_bad_input COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_bad_inp
                                     $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_bad_input PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}")
 
+# Issue #19: a directory as the data file, a damaged newest checkpoint (the intact ones named),
+# the OS reason in write errors.
+add_test(NAME cli_io_errors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_io_errors.sh
+                                    $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_io_errors PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" TIMEOUT 300)
+
+# Fault injection: a full disk (a file size limit, ulimit -f) during the time series, snapshot
+# and checkpoint writes, on 1 and 2 ranks: a clean error, no crash, no temporary files, the state
+# saved, the last intact checkpoint restartable.
+add_test(NAME fault_full_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_full_disk.sh
+                                      $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+set_tests_properties(fault_full_disk PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" PROCESSORS 2 TIMEOUT 300)
+
 # The environment of the discovered gtest cases. A TEST_INCLUDE_FILES entry runs after the
 # discovery scripts that gtest_discover_tests appended before it, where each target's list of
 # discovered names is in <target>_TESTS; set_tests_properties there takes the list value intact.

@@ -118,3 +118,14 @@ TEST(Config, TangentialUpdateDefaultsToTimeConsistentAndNamesTheChoices) {
   EXPECT_THAT(e, HasSubstr("time_consistent"));
   EXPECT_THAT(e, HasSubstr("lammps2021"));
 }
+
+// Issue #19: a directory given as the data file is named as such, with its key, before any run.
+TEST(Config, ADirectoryAsTheSampleFileSaysSo) {
+  const std::string dir = std::string(POLYDEM_SOURCE_DIR) + "/tests";
+  std::string text = demo_text();
+  text.replace(text.find("[sample]"), 8, "[sample]\nfile = \"" + dir + "\"");
+  const std::string e = error_for(text);
+  EXPECT_THAT(e, HasSubstr("deck.toml:"));
+  EXPECT_THAT(e, HasSubstr("[sample] file"));
+  EXPECT_THAT(e, HasSubstr("'" + dir + "' is a directory"));
+}

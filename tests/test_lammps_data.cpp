@@ -6,7 +6,12 @@
 #include <cstdio>
 #include <fstream>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "io/atomic_file.hpp"
 #include "io/lammps_data.hpp"
+#include "io/time_series_file.hpp"
 #include "protocol/sample.hpp"
 
 using namespace polydem;
@@ -88,4 +93,99 @@ TEST(LammpsData, MalformedFilesNameFileAndLine) {
     EXPECT_NE(std::string(e.what()).find(path + ":11"), std::string::npos) << e.what();
   }
   std::remove(path.c_str());
+}
+
+namespace {
+
+//! The error read_lammps_data gives for a one-atom file whose Atoms line is `atom` (and
+//! Velocities line `velocity`, if any); "" when it reads the file.
+std::string error_for(const std::string& atom, const std::string& velocity = "") {
+  const std::string path = "lammps_strict_test.data";
+  {
+    std::ofstream f(path);
+    f << "title\n\n1 atoms\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # sphere\n\n" << atom << "\n";
+    if (!velocity.empty()) f << "\nVelocities\n\n" << velocity << "\n";
+  }
+  std::string what;
+  try {
+    read_lammps_data(path);
+  } catch (const std::runtime_error& e) {
+    what = e.what();
+  }
+  std::remove(path.c_str());
+  return what;
+}
+
+}  // namespace
+
+// Issue #19: what the reader used to take silently (an id of 0 or below, text after the
+// fields, image flags that are not integers) is refused, naming the file and line.
+TEST(LammpsData, RefusesNonPositiveIdsTrailingTextAndBadImageFlags) {
+  const std::string at = "lammps_strict_test.data:10: ";
+  ASSERT_EQ(error_for("1 1 0.1 1000 0.5 0.5 0.5"), "");
+  ASSERT_EQ(error_for("1 1 0.1 1000 0.5 0.5 0.5 0 -1 2"), "");
+  ASSERT_EQ(error_for("1 1 0.1 1000 0.5 0.5 0.5 # comment"), "");
+  ASSERT_EQ(error_for("1 1 0.1 1000 0.5 0.5 0.5", "1 0 0 0 0 0 0"), "");
+  for (const std::string& bad :
+       {"0 1 0.1 1000 0.5 0.5 0.5", "-3 1 0.1 1000 0.5 0.5 0.5", "1 1 0.1 1000 0.5 0.5 0.5 junk",
+        "1 1 0.1 1000 0.5 0.5 0.5 0 0 0 junk", "1 1 0.1 1000 0.5 0.5 0.5 a b c", "1 1 0.1 1000 0.5 0.5 0.5 0 0",
+        "1 1 0.1 1000 0.5 0.5 0.5 0.5 0 0", "1 1 0.1 1000 0.5 0.5 0.5x"}) {
+    const std::string what = error_for(bad);
+    EXPECT_EQ(what.rfind(at, 0), 0u) << "'" << bad << "': " << (what.empty() ? "accepted" : what);
+  }
+  const std::string what = error_for("1 1 0.1 1000 0.5 0.5 0.5", "1 0 0 0 0 0 0 junk");
+  EXPECT_NE(what.find("lammps_strict_test.data:14: "), std::string::npos) << (what.empty() ? "accepted" : what);
+}
+
+TEST(LammpsData, ADirectorySaysSo) {
+  const std::string path = "lammps_directory_test.data";
+  std::remove(path.c_str());
+  ASSERT_EQ(::mkdir(path.c_str(), 0755), 0);
+  std::string what;
+  try {
+    read_lammps_data(path);
+  } catch (const std::runtime_error& e) {
+    what = e.what();
+  }
+  ::rmdir(path.c_str());
+  EXPECT_NE(what.find("'" + path + "' is a directory"), std::string::npos) << what;
+}
+
+// Issue #19: every writer's failure carries the OS reason (strerror), naming the file.
+namespace {
+template <class F>
+std::string write_error_of(F&& write) {
+  try {
+    write();
+  } catch (const WriteError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(WriteErrors, CarryTheOsReason) {
+  // ENOSPC: /dev/full refuses every write as a full disk does.
+  const char bytes[4] = {1, 2, 3, 4};
+  std::string e = write_error_of([&] { write_whole_file("/dev/full", bytes, sizeof bytes, "shown.h5"); });
+  EXPECT_NE(e.find("'shown.h5': No space left on device"), std::string::npos) << e;
+  // ENOENT: a directory that does not exist, for a text file and for an HDF5 file.
+  HostParticles p;
+  p.add_sphere(1, Vec3{{0.5, 0.5, 0.5}}, 0.1, 1000.0);
+  PeriodicBox box;
+  box.length = Vec3{{1.0, 1.0, 1.0}};
+  e = write_error_of([&] { write_lammps_data("no_such_dir/final.data", box, p); });
+  EXPECT_NE(e.find("no_such_dir/final.data"), std::string::npos) << e;
+  EXPECT_NE(e.find("No such file or directory"), std::string::npos) << e;
+  TimeSeriesFile series("no_such_dir/series.h5");
+  series.append({"step"}, {1.0});
+  e = write_error_of([&] { series.write(); });
+  EXPECT_NE(e.find("no_such_dir/series.h5"), std::string::npos) << e;
+  EXPECT_NE(e.find("No such file or directory"), std::string::npos) << e;
+  // ENAMETOOLONG.
+  const std::string too_long(300, 'n');
+  e = write_error_of([&] { write_lammps_data(too_long + ".data", box, p); });
+  EXPECT_NE(e.find("File name too long"), std::string::npos) << e;
+  e = write_error_of([&] { create_output_directory(too_long); });
+  EXPECT_NE(e.find("File name too long"), std::string::npos) << e;
 }
