@@ -165,10 +165,15 @@ std::string write_error_of(F&& write) {
 }  // namespace
 
 TEST(WriteErrors, CarryTheOsReason) {
-  // ENOSPC: /dev/full refuses every write as a full disk does.
+  // ENOSPC: /dev/full refuses every write as a full disk does (and, a device, is not removed).
   const char bytes[4] = {1, 2, 3, 4};
+  struct stat device {};
+  ASSERT_EQ(::stat("/dev/full", &device), 0);
+  ASSERT_TRUE(S_ISCHR(device.st_mode)) << "/dev/full is not the character device";
   std::string e = write_error_of([&] { write_whole_file("/dev/full", bytes, sizeof bytes, "shown.h5"); });
   EXPECT_NE(e.find("'shown.h5': No space left on device"), std::string::npos) << e;
+  ASSERT_EQ(::stat("/dev/full", &device), 0);
+  EXPECT_TRUE(S_ISCHR(device.st_mode)) << "/dev/full was removed";
   // ENOENT: a directory that does not exist, for a text file and for an HDF5 file.
   HostParticles p;
   p.add_sphere(1, Vec3{{0.5, 0.5, 0.5}}, 0.1, 1000.0);

@@ -1,6 +1,7 @@
 #include "io/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -46,11 +47,13 @@ int open_for_writing(const std::string& path) {
 void write_whole_file(const std::string& path, const void* data, std::size_t size, const std::string& shown) {
   const int fd = open_for_writing(path);
   if (fd < 0) throw_write_error("create", shown, errno);
+  struct stat what {};
+  const bool regular = ::fstat(fd, &what) == 0 && S_ISREG(what.st_mode);
   int err = write_all(fd, static_cast<const char*>(data), size);
   if (err == 0 && ::fsync(fd) != 0 && errno != EINVAL && errno != EROFS) err = errno;
   if (::close(fd) != 0 && err == 0) err = errno;
   if (err != 0) {
-    ::unlink(path.c_str());
+    if (regular) ::unlink(path.c_str());  // a partial file; never a device such as /dev/full
     throw_write_error("write", shown, err);
   }
 }

@@ -24,7 +24,7 @@ std::string os_reason(int err);
 [[noreturn]] void throw_write_error(const std::string& action, const std::string& path, int err);
 
 //! Writes `size` bytes to `path` (created or truncated), then fsyncs; on any failure the file is
-//! removed and WriteError names `shown` (the file the caller means, e.g. the final name of a
+//! removed (if a regular file: never a device) and WriteError names `shown` (the file the caller means, e.g. the final name of a
 //! temporary) and the OS reason.
 void write_whole_file(const std::string& path, const void* data, std::size_t size, const std::string& shown);
 

@@ -89,7 +89,7 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
     c.rank_counts = gather_vector(count, MPI_INT64_T, comm_);
     c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
     const HostParticles all = comm::gather_particles(state.particles, comm_, false);
-    int failed = 0;
+    int failed = 0;  // 1: an error, 2: a WriteError (the OS refused the write)
     std::string why;
     if (rank == 0) {
       try {
@@ -97,13 +97,24 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
         c.list.offsets = IndexView("neighbor::offsets", 1);
         c.list.neighbors = IndexView("neighbor::neighbors", 0);
         write_checkpoint_file(path, c);
+      } catch (const WriteError& e) {
+        failed = 2;
+        why = e.what();
       } catch (const std::exception& e) {
         failed = 1;
         why = e.what();
       }
     }
     MPI_Bcast(&failed, 1, MPI_INT, 0, comm_);
-    if (failed) throw std::runtime_error(rank == 0 ? why : "checkpoint '" + path + "': the write on rank 0 failed");
+    if (failed) {
+      // Every rank throws rank 0's message: whichever prints first may end the others (MPI_Abort).
+      int length = static_cast<int>(why.size());
+      MPI_Bcast(&length, 1, MPI_INT, 0, comm_);
+      why.resize(static_cast<std::size_t>(length));
+      MPI_Bcast(why.data(), length, MPI_CHAR, 0, comm_);
+      if (failed == 2) throw WriteError(why);
+      throw std::runtime_error(why);
+    }
   }
   if (rank == 0) {
   {

@@ -107,10 +107,12 @@ void File::check(bool ok, const std::string& what) const {
   MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, comm_);
   if (all == 0) {
     failed_ = true;
-    if (ok) fail(what + " (failed on another rank)");
+    // Every rank says why (whichever prints first may end the others with MPI_Abort).
+    int err = probe_write_failure(path_, file_.get());
+    MPI_Allreduce(MPI_IN_PLACE, &err, 1, MPI_INT, MPI_MAX, comm_);
     std::string reason = hdf5_reason();
-    const int err = probe_write_failure(path_, file_.get());
     if (err != 0) reason = os_reason(err) + (reason.empty() ? "" : " (" + reason + ")");
+    if (ok) reason += std::string(reason.empty() ? "" : " ") + "(failed on another rank)";
     throw std::runtime_error("HDF5 file '" + shown_ + "': " + what + (reason.empty() ? "" : ": " + reason));
   }
 }
