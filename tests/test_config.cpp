@@ -158,3 +158,14 @@ TEST(Config, SampleFileTakesFrozenAndFixedRotationTypes) {
   deck.replace(deck.find("fixed_rotation_types = [1, 2]"), 29, "fixed_rotation_types = [0]");
   EXPECT_THAT(error_for(deck), HasSubstr("fixed_rotation_types"));
 }
+
+// Issue #19: a directory given as the data file is named as such, with its key, before any run.
+TEST(Config, ADirectoryAsTheSampleFileSaysSo) {
+  const std::string dir = std::string(POLYDEM_SOURCE_DIR) + "/tests";
+  std::string text = demo_text();
+  text.replace(text.find("[sample]"), 8, "[sample]\nfile = \"" + dir + "\"");
+  const std::string e = error_for(text);
+  EXPECT_THAT(e, HasSubstr("deck.toml:"));
+  EXPECT_THAT(e, HasSubstr("[sample] file"));
+  EXPECT_THAT(e, HasSubstr("'" + dir + "' is a directory"));
+}

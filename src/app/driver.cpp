@@ -1,6 +1,7 @@
 #include "app/driver.hpp"
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -21,6 +22,7 @@
 #include "app/signals.hpp"
 #include "comm/distribute.hpp"
 #include "core/fenced_clock.hpp"
+#include "io/atomic_file.hpp"
 #include "io/checkpoint_distribute.hpp"
 #include "io/checkpoint_restore.hpp"
 #include "io/checkpoint_writer.hpp"
@@ -211,7 +213,7 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
     try {
       checkpoint = load_checkpoint(path);
     } catch (const std::exception& e) {
-      why = e.what();
+      why = e.what() + restart_alternatives(path);  // the intact ones beside it, by name
     }
   }
   int failed = rank == 0 && !checkpoint ? 1 : 0;
@@ -482,7 +484,7 @@ std::filesystem::path prepare_output(const RunConfig& config, CheckedStart& chec
       std::printf("--overwrite: removed %zu output(s) of an earlier run from %s/\n", checked.to_remove.size(),
                   out_dir.string().c_str());
     }
-    std::filesystem::create_directories(out_dir);
+    create_output_directory(out_dir.string());
     if (checked.write_identity) write_run_identity(out_dir.string(), checked.identity);
   }
   if (ranks > 1) MPI_Barrier(MPI_COMM_WORLD);  // the directory exists before any rank writes into it
@@ -884,6 +886,34 @@ void keep_stopped_state(const RunOutputs& outputs, Simulation& simulation, int r
   MPI_Barrier(MPI_COMM_WORLD);
 }
 
+//! After a write the OS refused (full disk, file size limit) on one rank: the state is saved as
+//! final.data if that still fits, and the error goes up saying where it is (or that it could
+//! not be saved) and which checkpoint a restart would take. On several ranks the failure may be
+//! one rank's alone while the others wait in a collective: the error goes up as it is (main ends
+//! every rank).
+[[noreturn]] void keep_state_after_write_error(const WriteError& error, const RunOutputs& outputs,
+                                               Simulation& simulation, int ranks) {
+  if (ranks > 1) throw error;
+  SimulationState& state = simulation.state();
+  const std::string path = (outputs.directory / "final.data").string();
+  const std::string step = std::to_string(static_cast<long long>(state.step));
+  std::string where;
+  try {
+    const HostParticles all = state.particles.copy_to_host();
+    write_lammps_data(path, state.box, all, "polydem state at step " + step + ", after a failed write");
+    where = "the state at step " + step + " is saved in " + path;
+  } catch (const std::exception& e) {
+    where = "the state at step " + step + " could not be saved either (" + e.what() + ")";
+  }
+  try {
+    where += "; the newest complete checkpoint is " + latest_checkpoint(outputs.directory.string()) +
+             " (--restart " + outputs.directory.string() + ")";
+  } catch (const std::exception&) {
+    where += "; no checkpoint was written";
+  }
+  throw WriteError(std::string(error.what()) + "; " + where);
+}
+
 //! The stages from the first one to run (0 for a fresh run; a checkpoint's own stage, or the one
 //! after it for a stage-end checkpoint) to the last one or an early stop.
 void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const SizeStatistics& sizes,
@@ -903,6 +933,8 @@ void run_stages(const RunConfig& config, const Checkpoint* checkpoint, const Siz
     const double dt = simulation.state().timestep;
     throw SafetyStop(std::string(e.what()) + " [time step " + fmt(dt) + " s; its stable limit " +
                      fmt(stable_timestep_limit(automatic)) + " s, the automatic value " + fmt(automatic) + " s]");
+  } catch (const WriteError& e) {
+    keep_state_after_write_error(e, outputs, simulation, ranks_of(MPI_COMM_WORLD));
   } catch (const std::runtime_error& e) {
     // A box, cut-off or ghost error in the middle of a run: particles that moved too far in a step
     // (the usual cause: a time step too large). On one rank the state is kept as at a safety stop;
@@ -938,6 +970,9 @@ RunSummary run_simulation(const RunConfig& deck, const std::string& restart, boo
 
   // 1. Check: everything that can fail on bad input or a bad checkpoint fails here, before any
   // output.
+  // A file size limit (ulimit -f) then fails the write with EFBIG, reported like a full disk,
+  // instead of killing the process with a core dump.
+  std::signal(SIGXFSZ, SIG_IGN);
   CheckedStart checked = check_start(deck, restart, overwrite, rank, ranks);
   const RunConfig& config = checked.config;
   RunStart& start = checked.start;
