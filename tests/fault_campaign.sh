@@ -94,9 +94,10 @@ done
 # disk: a full disk during each kind of write (its own script, its own case count).
 if [ -f "$src/tests/fault_full_disk.sh" ]; then
   out=$(bash "$src/tests/fault_full_disk.sh" "$exe" "$src" "$mpiexec" 2>&1); rc=$?
-  echo "$out" | tail -3
-  n=$(echo "$out" | grep -oE 'full disk: [0-9]+ cases' | grep -oE '[0-9]+' | tail -1)
-  n=${n:-1}; cases=$((cases + n)); n_disk=$n
+  echo "$out" | grep ': exit status '
+  n=$(echo "$out" | grep -c ': exit status ')  # one line per case (write kind, rank count)
+  [ "$n" -gt 0 ] || n=1
+  cases=$((cases + n)); n_disk=$n
   [ $rc = 0 ] && survived=$((survived + n)) || fail "full disk (tests/fault_full_disk.sh exited $rc)"
 fi
 
