@@ -44,11 +44,11 @@ TOML
 sed 's#DATA#o/initial.data#' from_file.toml > good.toml
 expect 0 "a run from a data file" "$exe" good.toml --threads 1
 sed 's#DATA#missing.data#' from_file.toml > missing.toml
-expect 3 "missing data file" "$exe" missing.toml --threads 1
+expect 3 "missing data file" "$exe" missing.toml --threads 1 --overwrite
 grep -q "missing.data" last.log || { echo "no file named"; cat last.log; exit 1; }
 head -c 300 o/initial.data > cut.data
 sed 's#DATA#cut.data#' from_file.toml > cut.toml
-expect 3 "truncated data file" "$exe" cut.toml --threads 1
+expect 3 "truncated data file" "$exe" cut.toml --threads 1 --overwrite
 # A cloud that cannot be made (one sphere: the box would be under twice its diameter).
 expect 3 "a sample that cannot be made" "$exe" "$quick" --set sample.particles=1 --set output.directory='"n"' --threads 1
 grep -q "sample: box side" last.log || { echo "no sample message"; cat last.log; exit 1; }

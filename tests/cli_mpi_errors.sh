@@ -33,11 +33,12 @@ grep -q "broken.h5" err.log || { echo "checkpoint not named"; cat err.log; exit 
 expect 2 "grid for another rank count" "${mpi[@]}" "$exe" "$quick" "${small[@]}" --set 'domain.grid=[3,1,1]' \
   --set output.directory='"g"'
 once "polydem: error" "grid for another rank count"
-# A sample that only rank 0 makes and fails to: printed by rank 0, the other rank ended.
+# A sample that only rank 0 makes and fails to: rank 0 tells the others (the start's checks
+# share its error), so every rank fails alike and rank 0 prints it once.
 expect 3 "sample that cannot be made" "${mpi[@]}" "$exe" "$quick" --set sample.particles=1 --threads 1 \
   --set output.directory='"n"'
 once "polydem: error" "sample that cannot be made"
-grep -q "rank 0 of 2: sample: box side" err.log || { echo "not rank 0's message"; cat err.log; exit 1; }
+grep -q "^polydem: error: sample: box side" err.log || { echo "not rank 0's message"; cat err.log; exit 1; }
 
 # A log of a good run on 2 ranks: the thermo lines, no escape codes, no progress line.
 "${mpi[@]}" "$exe" "$quick" "${small[@]}" --set stage.1.steps=3000 --set output.thermo=500 \

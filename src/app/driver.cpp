@@ -285,7 +285,7 @@ void check_directory(const RunConfig& config, const RunStart& start, bool overwr
   const std::vector<std::string> outputs = polydem_outputs(dir);
   if (!start.checkpoint) {
     if (!outputs.empty() && !overwrite)
-      throw std::runtime_error(config.input_file + ": [output] directory = \"" + dir + "\" holds the outputs of an "
+      throw std::invalid_argument(config.input_file + ": [output] directory = \"" + dir + "\" holds the outputs of an "
                                "earlier run (" + some_of(outputs) + "); a run directory belongs to one run: run with "
                                "--overwrite to remove them (polydem's outputs only; other files stay), choose "
                                "another directory, or continue that run with --restart " + dir);
@@ -301,7 +301,7 @@ void check_directory(const RunConfig& config, const RunStart& start, bool overwr
     // one of its files.
     std::error_code ec;
     if (std::filesystem::equivalent(std::filesystem::path(start.checkpoint_path).parent_path(), dir, ec))
-      throw std::runtime_error("--overwrite with --restart " + start.checkpoint_path + ": the checkpoint lies in [output] "
+      throw std::invalid_argument("--overwrite with --restart " + start.checkpoint_path + ": the checkpoint lies in [output] "
                                "directory \"" + dir + "\", which --overwrite would clear; restart without "
                                "--overwrite to continue that run, or into another directory");
     to_remove = outputs;
@@ -312,11 +312,11 @@ void check_directory(const RunConfig& config, const RunStart& start, bool overwr
   const std::optional<RunIdentity> existing = read_run_identity(dir);
   if (existing) {
     if (own == strings.end())
-      throw std::runtime_error("restart: checkpoint '" + start.checkpoint_path + "' records no run id (written by "
+      throw std::invalid_argument("restart: checkpoint '" + start.checkpoint_path + "' records no run id (written by "
                                "an earlier polydem), and [output] directory \"" + dir + "\" belongs to run " +
                                existing->run_id + " (" + kRunIdentityFile + "): continue it into another directory");
     if (own->second != existing->run_id)
-      throw std::runtime_error("restart: checkpoint '" + start.checkpoint_path + "' belongs to run " + own->second +
+      throw std::invalid_argument("restart: checkpoint '" + start.checkpoint_path + "' belongs to run " + own->second +
                                ", [output] directory \"" + dir + "\" to run " + existing->run_id + " (" +
                                kRunIdentityFile + "): its outputs would mix two runs; restart into another "
                                "(or an empty) directory, add --overwrite to clear this one first, or restart that "

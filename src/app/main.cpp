@@ -17,6 +17,7 @@
 #include "app/input_reader.hpp"
 #include "app/version.hpp"
 #include "core/types.hpp"
+#include "io/atomic_file.hpp"
 
 namespace {
 
@@ -112,6 +113,12 @@ int main(int argc, char** argv) {
     if (ranks == 1 || every_rank_failed(errors, 2.0)) {
       MPI_Bcast(&status, 1, MPI_INT, 0, errors);
       if (rank == 0) std::fprintf(stderr, "polydem: error: %s\n", why.c_str());
+      // A failed parallel HDF5 file cannot be closed, and MPI_Finalize would crash in HDF5's
+      // clean-up of it: end here, with the status.
+      if (ranks > 1 && polydem::app::parallel_hdf5_file_left_open()) {
+        std::fflush(stderr);
+        MPI_Abort(MPI_COMM_WORLD, status);
+      }
     } else {
       std::fprintf(stderr, "polydem: error on rank %d of %d: %s\n", rank, ranks, why.c_str());
       std::fflush(stderr);

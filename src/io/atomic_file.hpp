@@ -18,6 +18,10 @@ struct WriteError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+//! Whether a parallel HDF5 file whose write failed was abandoned open (io/hdf5_io.hpp, File):
+//! HDF5 would close it inside MPI_Finalize and crash, so such a process ends by MPI_Abort.
+bool parallel_hdf5_file_left_open();
+
 //! strerror(err), or "unknown error" for 0.
 std::string os_reason(int err);
 //! Throws WriteError("cannot ACTION 'PATH': strerror(err)"); action e.g. "write", "create".

@@ -71,8 +71,16 @@ std::string hdf5_reason() {
 
 }  // namespace
 
+namespace {
+bool parallel_file_abandoned = false;
+}
+
+
 File::~File() {
   if (parallel_ && failed_) {
+    // Closing would run the collective flush that failed; the handle is abandoned, and HDF5
+    // would close it at MPI_Finalize (a crash): the process must end by MPI_Abort.
+    parallel_file_abandoned = true;
     transfer_.release();
     file_.release();
   }
@@ -475,3 +483,7 @@ std::int64_t dataset_rows(const File& f, hid_t group, const std::string& name) {
 }
 
 }  // namespace polydem::app::h5
+
+namespace polydem::app {
+bool parallel_hdf5_file_left_open() { return h5::parallel_file_abandoned; }
+}  // namespace polydem::app
