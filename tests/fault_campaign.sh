@@ -21,7 +21,7 @@ cd "$work" || exit 1
 deck=(--set sample.solid_fraction=0.3 --set sample.particles=1500 --set stage.1.steps=6000
       --set 'stage.1.strain_rate=[-5e3,-5e3,-5e3]' --set stage.2.steps=1500 --set run.max_overlap=0.5
       --set output.checkpoint=500 --set output.keep_checkpoints=2 --set output.thermo=250 --threads 1)
-launch() {  # ranks dir [args...]: in its own process group (pid: its id), so that a kill reaches every rank
+launch() {  # ranks dir [args...]: in a session of its own (pid: its id), so that a kill reaches every rank
   local np=$1 dir=$2; shift 2
   setsid "$mpiexec" -np "$np" --oversubscribe --allow-run-as-root "$exe" "$src/tests/decks/quick.toml" \
     "${deck[@]}" --set output.directory="\"$dir\"" "$@" >> "$dir.log" 2>&1 &
@@ -45,7 +45,11 @@ for np in 1 2; do
     dir=kill${np}_$k; cases=$((cases + 1)); n_kill=$((n_kill + 1))
     launch $np $dir
     delay=$(awk -v r=$RANDOM -v t="${seconds[$np]}" 'BEGIN {printf "%.2f", 0.2 + (r / 32767) * 0.8 * t}')
-    sleep "$delay"; kill -KILL -- -"$pid" 2>/dev/null; wait "$pid" 2>/dev/null
+    sleep "$delay"
+    # Every process of the run's session: mpiexec may put its ranks in process groups of their
+    # own, and a rank left alive would go on writing into the directory beside the restart.
+    pkill -KILL -s "$pid" 2>/dev/null; wait "$pid" 2>/dev/null
+    for _ in $(seq 1 100); do pgrep -s "$pid" > /dev/null || break; sleep 0.05; done
     ok=0
     for attempt in 1 2 3; do
       if [ ! -f $dir/latest ]; then  # killed before its first checkpoint: the run starts again
