@@ -95,6 +95,9 @@ class GhostExchange {
   //! the ghosts, their order and the forward/reverse plan are those of the run being continued,
   //! so the restart takes no rebuild and continues bitwise. Throws when the lists do not fit.
   void restore_borders(Particles& particles, const PeriodicBox& box, const std::vector<std::vector<int>>& lists);
+  //! What both do: borders() with its send lists selected by the halos (given == null) or given.
+  //! Public only because nvcc refuses an extended device lambda in a private member function.
+  void exchange_borders(Particles& particles, const PeriodicBox& box, const std::vector<std::vector<int>>* given);
 
   //! Ghost positions, velocities and angular velocities from their owners.
   void forward(Particles& particles);
@@ -118,8 +121,6 @@ class GhostExchange {
   //! Sends `send_values` doubles of `send` to `to` while receiving from `from` into `receive`
   //! (resized); the receive size comes in a first message. Returns the doubles received.
   int sendrecv(int to, int from, const Buffer& send, int send_values, Buffer& receive, int tag);
-  //! borders() with its send lists selected by the halos (given == null) or given.
-  void exchange_borders(Particles& particles, const PeriodicBox& box, const std::vector<std::vector<int>>* given);
   //! The same with a known receive size (forward/reverse communication).
   void sendrecv_known(int to, int from, const Buffer& send, int send_values, const Buffer& receive,
                       int receive_values, int tag);
