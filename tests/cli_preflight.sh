@@ -26,6 +26,19 @@ refused() {
 }
 small=(--set sample.particles=200 --set stage.1.steps=20 --set stage.2.steps=10 --threads 1)
 
+# An output directory that cannot be made (under a regular file; a name above NAME_MAX): refused
+# by the run and by --check alike, before anything is written.
+touch afile
+for dir in afile/sub "$(printf 'n%.0s' $(seq 1 300))"; do
+  for mode in run check; do
+    extra=(); [ $mode = check ] && extra=(--check)
+    set +e; msg=$("$exe" "$quick" "${small[@]}" --set output.directory="\"$dir\"" "${extra[@]}" 2>&1); rc=$?; set -e
+    [ $rc = 2 ] || fail "$mode with output.directory = ${dir:0:20}...: expected exit 2, got $rc: $msg"
+    echo "$msg" | grep -qE "Not a directory|File name too long" || fail "$mode: no OS reason: $msg"
+  done
+done
+[ -f afile ] && [ ! -e "afile/sub" ] || fail "afile changed"
+
 # --- Item 7: one particle, in a box smaller than twice its diameter (generation refuses it) ------
 refused "sample" "$exe" "$quick" "${small[@]}" --set sample.particles=1
 # The box side is over twice the largest diameter (generation places them) but under twice the

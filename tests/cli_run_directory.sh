@@ -73,6 +73,13 @@ one=(--set sample.particles=200 --set stage.1.steps=250 --set output.thermo=50 -
      --set output.keep_checkpoints=10 --threads 1)
 refused c "stages" one_stage.toml "${one[@]}" --set output.directory='"c"' --restart c
 refused c "stages" one_stage.toml "${one[@]}" --set output.directory='"c"' --restart c/checkpoint_0000000300.h5 --check
+# A periodic checkpoint on a run stage's last step is that stage's end: with no stage after it
+# there is nothing to run (as for a stage-end checkpoint), whatever the deck's stage count.
+"$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' > e.log
+refused e "nothing to run" one_stage.toml "${one[@]}" --set stage.1.steps=200 --set output.directory='"e"' \
+  --restart e/checkpoint_0000000200.h5
+refused e "nothing to run" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 \
+  --set output.directory='"e"' --restart e/checkpoint_0000000400.h5
 
 # --- Item 9: deck changes at a restart -------------------------------------------------------------
 refused c "sample.particles" "$quick" "${base[@]}" --set sample.particles=300 --set output.directory='"c"' \

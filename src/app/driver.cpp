@@ -1,6 +1,10 @@
 #include "app/driver.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <climits>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -182,8 +186,9 @@ double choose_timestep(const RunConfig& config, const HostParticles& p) {
                                 "the automatic value " + fmt(automatic) + " s): the run would blow up; allowed "
                                 "0 < timestep <= " + fmt(limit) + " s, or \"auto\"");
   if (*config.timestep > automatic)
-    std::printf("WARNING: [run] timestep = %.6e s exceeds the automatic (stable) value %.6e s\n",
-                *config.timestep, automatic);
+    std::printf("WARNING: [run] timestep = %.6e s exceeds the automatic value %.6e s (0.1 sqrt(m_min / K_max); "
+                "the stable limit, refused above, is %.6e s)\n",
+                *config.timestep, automatic, limit);
   return *config.timestep;
 }
 
@@ -279,9 +284,33 @@ std::string some_of(const std::vector<std::string>& names) {
 //! The run directory: a fresh run's must hold no polydem output (or --overwrite clears them in
 //! phase 2); a restart's run id, when the directory has one, must be the checkpoint's.
 //! Rank 0 only. Fills `identity` (what phase 2 writes to run.toml, if `write`) and `to_remove`.
+//! That the output directory can be made, without making it (so that --check sees what the
+//! run's first write would meet): no name in its path longer than NAME_MAX, and the nearest
+//! existing ancestor (or the directory itself) a directory this process may write into.
+void check_directory_can_be_made(const RunConfig& config, const std::string& dir) {
+  namespace fs = std::filesystem;
+  const auto refuse = [&](const std::string& why) {
+    throw std::invalid_argument(config.input_file + ": [output] directory = \"" + dir + "\": " + why);
+  };
+  std::error_code ec;
+  const fs::path path = fs::absolute(dir, ec);
+  for (const fs::path& part : path)
+    if (part.string().size() > NAME_MAX)
+      refuse("the name '" + part.string().substr(0, 32) + "...' is " + std::to_string(part.string().size()) +
+             " bytes, above the file system's " + std::to_string(NAME_MAX) + " (" + os_reason(ENAMETOOLONG) + ")");
+  fs::path existing = path;
+  while (!existing.empty() && existing != existing.root_path() && !fs::exists(existing, ec))
+    existing = existing.parent_path();
+  if (!fs::is_directory(existing, ec))
+    refuse("'" + existing.string() + "' is not a directory (" + os_reason(ENOTDIR) + ")");
+  if (::access(existing.c_str(), W_OK | X_OK) != 0)
+    refuse("cannot write into '" + existing.string() + "' (" + os_reason(errno) + ")");
+}
+
 void check_directory(const RunConfig& config, const RunStart& start, bool overwrite, RunIdentity& identity,
                      bool& write, std::vector<std::string>& to_remove) {
   const std::string& dir = config.output.directory;
+  check_directory_can_be_made(config, dir);
   const std::vector<std::string> outputs = polydem_outputs(dir);
   if (!start.checkpoint) {
     if (!outputs.empty() && !overwrite)
@@ -340,6 +369,13 @@ void review_restart(const RunConfig& config, const RunStart& start, std::size_t 
   CheckpointPosition at;
   at.stage = static_cast<std::size_t>(c.extras.numbers.at("stage"));
   at.stage_complete = c.extras.numbers.count("stage_complete") && c.extras.numbers.at("stage_complete") != 0.0;
+  // A periodic checkpoint on a run stage's last step is that stage's end too: what is left to
+  // run is the later stages (a deck without any has nothing to run, as for a stage-end one).
+  if (!at.stage_complete && at.stage < config.stages.size() && config.stages[at.stage].type == "run" &&
+      c.extras.numbers.count("stage_first_step") &&
+      c.state.step - static_cast<std::int64_t>(c.extras.numbers.at("stage_first_step")) >=
+          config.stages[at.stage].steps)
+    at.stage_complete = true;
   at.timestep = c.state.timestep;
   at.friction = c.friction;
   at.particles = static_cast<long long>(particles);

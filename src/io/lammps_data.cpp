@@ -1,5 +1,6 @@
 #include "io/lammps_data.hpp"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -57,8 +58,9 @@ LammpsData read_lammps_data(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw std::runtime_error("LAMMPS data file '" + path + "' is a directory, not a file");
+  errno = 0;
   std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot open LAMMPS data file '" + path + "'");
+  if (!in) throw std::runtime_error("cannot open LAMMPS data file '" + path + "': " + os_reason(errno));
   LammpsData data;
   long long natoms = -1;
   double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
