@@ -151,9 +151,7 @@ Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule&
 //        lengths, then the send lists, the list's offsets (rows + 1) and its neighbors (slots)
 // reals: list cutoff_skin, rebuild box lo, length, strain_rate (3 each), rebuild skin, max_cutoff,
 //        then the tangential history (3 per slot) and the reference positions (3 per row)
-void capture_rank_local(const SimulationState& state, const ContactModule& contacts, std::vector<std::int64_t>& ints,
-                        std::vector<double>& reals) {
-  (void)state;
+void capture_rank_local(const ContactModule& contacts, std::vector<std::int64_t>& ints, std::vector<double>& reals) {
   const neighbor::NeighborList& list = contacts.forces().list();
   const neighbor::RebuildReference reference = contacts.criterion().reference();
   const std::vector<int> offsets = list.count > 0 ? to_host(list.offsets) : std::vector<int>{};

@@ -97,8 +97,7 @@ void capture_history_records(const SimulationState& state, const ContactModule& 
 
 //! This rank's contact state beyond its owned particles (neighbor list, tangential history,
 //! rebuild reference, ghost send lists), encoded for /rank_local.
-void capture_rank_local(const SimulationState& state, const ContactModule& contacts, std::vector<std::int64_t>& ints,
-                        std::vector<double>& reals);
+void capture_rank_local(const ContactModule& contacts, std::vector<std::int64_t>& ints, std::vector<double>& reals);
 //! Decodes one rank's run of /rank_local into `c` (list, tangential_history, rebuild,
 //! ghost_send_lists). Throws std::runtime_error when the run is inconsistent.
 void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,

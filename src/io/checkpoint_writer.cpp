@@ -90,7 +90,7 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
     c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
     std::vector<std::int64_t> local_ints;
     std::vector<double> local_reals;
-    capture_rank_local(state, contacts, local_ints, local_reals);
+    capture_rank_local(contacts, local_ints, local_reals);
     const std::vector<std::int64_t> local_sizes{static_cast<std::int64_t>(local_ints.size()),
                                                 static_cast<std::int64_t>(local_reals.size())};
     c.local_sizes = gather_vector(local_sizes, MPI_INT64_T, comm_);
