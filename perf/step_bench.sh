@@ -19,17 +19,31 @@
 #    axial rate for I_dmax = RATE_I, 1e-2 by default) so that contacts evolve and lists are
 #    rebuilt (both rebuild when a particle has moved half the skin); skin = 0.2 d_min; Delta t =
 #    polydem's automatic step (0.1 sqrt(m_min / K_max)), handed to LAMMPS.
+# 4. A case named PSD:RATIO:shuffled (default: log:10:shuffled) runs the same tiled packing with
+#    its Atoms rows in a random order (tile_data.py --shuffle 7): the unordered input a file
+#    written by another code gives (issue 21); its psd column reads e.g. "log+shuffled".
+# 5. Triaxial stage (issue 24; cases in TRIAXIAL_CASES, default the paper samples A1.2, A5, A10):
+#    polydem alone (LAMMPS 2021 has no constant-p' servo: fix deform/pressure came later) runs
+#    the paper's shear stage on the same tiled packing, STEPS steps of constant-p' triaxial
+#    compression (lateral servo, p' = 100 kPa) at I_dmax = TRIAXIAL_I (1e-3), at 1 x 1, 1 x T and
+#    R x 1, method "triaxial" in the CSVs, beside the plain run stage's rows; the split adds the
+#    servo's seconds (its commands: stress sums, rank reduction, control law; within "other").
 # Writes OUT_DIR/step_bench.csv (code,method,psd,size_ratio,n,ranks,threads,steps,seconds,
 # particle_steps_per_second; one row per run), OUT_DIR/step_split.csv (neighbor / force / comm /
-# other seconds per run, polydem and LAMMPS), the logs, and prints the table of medians.
-# Env: CASES (default "log:1.2 log:5 log:10 log:20 linear:10"), STEPS (1000), REPEATS (3),
-#      RANKS (2), THREADS (2), SERIAL (1), BASE_N (2000), RATE_I (1e-2), LMP_TIMEOUT (900 s per run).
+# other seconds per run, polydem and LAMMPS, and servo for triaxial rows), the logs, and prints
+# the tables of medians.
+# Env: CASES (default "log:1.2 log:5 log:10 log:20 linear:10 log:10:shuffled"), STEPS (1000),
+#      REPEATS (3), RANKS (2), THREADS (2), SERIAL (1), BASE_N (2000), RATE_I (1e-2),
+#      TRIAXIAL_CASES ("log:1.2 log:5 log:10"; "" for none), TRIAXIAL_I (1e-3), LMP_TIMEOUT
+#      (900 s per run).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 src=$(cd "$here/.." && pwd)
 build=$(cd "${1:-$src/build}" && pwd)
 out=${2:-$here/out/step}
-cases=${CASES:-"log:1.2 log:5 log:10 log:20 linear:10"}
+cases=${CASES:-"log:1.2 log:5 log:10 log:20 linear:10 log:10:shuffled"}
+triaxial_cases=${TRIAXIAL_CASES-"log:1.2 log:5 log:10"}
+triaxial_i=${TRIAXIAL_I:-1e-3}
 steps=${STEPS:-1000}
 repeats=${REPEATS:-3}
 ranks=${RANKS:-2}
@@ -55,10 +69,16 @@ deck_of() {  # psd ratio -> paper deck name
 }
 
 echo "code,method,psd,size_ratio,n,ranks,threads,steps,seconds,particle_steps_per_second" > "$out/step_bench.csv"
-echo "code,method,psd,size_ratio,n,ranks,threads,steps,seconds,neighbor,force,comm,other,rebuilds" > "$out/step_split.csv"
+echo "code,method,psd,size_ratio,n,ranks,threads,steps,seconds,neighbor,force,comm,other,rebuilds,servo" > "$out/step_split.csv"
 
 for c in $cases; do
-  psd=${c%%:*}; ratio=${c##*:}; deck=$(deck_of "$psd" "$ratio")
+  IFS=: read -r psd ratio variant <<< "$c"
+  deck=$(deck_of "$psd" "$ratio")
+  case "${variant:-}" in
+    "") shuffle=(); label=$psd; tag=$deck ;;
+    shuffled) shuffle=(--shuffle 7); label=$psd+shuffled; tag=$deck.shuffled ;;
+    *) echo "case $c: the variant after the ratio is 'shuffled' or nothing" >&2; exit 1 ;;
+  esac
   n0=$base_n; tiles="4 4 3"
   if [ "$deck" = A20 ] || [ "$deck" = B20 ]; then n0=8000; tiles="2 2 3"; fi
   base=$out/packings/$deck.n$n0.data
@@ -69,9 +89,9 @@ for c in $cases; do
       --overwrite --threads 1 > "$out/packings/$deck.prep.log"
     cp "$out/packings/$deck.prep/final.data" "$base.tmp" && mv "$base.tmp" "$base"
   fi
-  data=$out/packings/$deck.tiled.data
+  data=$out/packings/$tag.tiled.data
   # shellcheck disable=SC2086
-  "$py" "$here/tile_data.py" "$base" "$data" $tiles > /dev/null
+  "$py" "$here/tile_data.py" "$base" "$data" $tiles "${shuffle[@]}" > /dev/null
   n=$(awk '/ atoms$/ {print $1; exit}' "$data")
   d_minmax=$("$py" -c "
 import sys
@@ -83,7 +103,7 @@ print(min(d), max(d))" "$data")
   half=$("$py" -c "print('%.9g' % (0.5 * $rate))")
 
   # polydem deck: the prepared packing, mu = 0.3, a run stage at constant volume.
-  cat > "$out/runs/$deck.toml" <<DECK
+  cat > "$out/runs/$tag.toml" <<DECK
 [run]
 timestep = "auto"
 [material]
@@ -104,24 +124,42 @@ strain_rate = [$half, $half, -$rate]
 [output]
 thermo = $steps
 DECK
-  run_polydem() {  # method ranks threads tag
-    local dir=$out/runs/$deck.$4 log=$out/runs/$deck.$4.log
+  # The same packing and material, sheared as the paper does (item 5 of the header).
+  sed '/^\[\[stage\]\]/,$d' "$out/runs/$tag.toml" > "$out/runs/$tag.triaxial.toml"
+  cat >> "$out/runs/$tag.triaxial.toml" <<DECK
+[[stage]]
+type = "triaxial"
+pressure = 1.0e5
+inertial_number = $triaxial_i
+diameter = "dmax"
+lateral = "constant_p"
+axial_strain = 0.5
+max_steps = $steps
+[output]
+thermo = $steps
+DECK
+  run_polydem() {  # method ranks threads tag  (method "triaxial": the shear deck, search multi)
+    local dir=$out/runs/$tag.$4 log=$out/runs/$tag.$4.log deck_file=$out/runs/$tag.toml search=$1
+    if [ "$1" = triaxial ]; then deck_file=$out/runs/$tag.triaxial.toml; search=multi; fi
     if [ "$2" = 1 ]; then
-      "$exe" "$out/runs/$deck.toml" --overwrite --set neighbor.method="\"$1\"" --set output.directory="\"$dir\"" --threads "$3" > "$log"
+      "$exe" "$deck_file" --overwrite --set neighbor.method="\"$search\"" --set output.directory="\"$dir\"" --threads "$3" > "$log"
     else
-      OMP_NUM_THREADS=$3 "${mpi[@]}" -np "$2" "$exe" "$out/runs/$deck.toml" --overwrite --set neighbor.method="\"$1\"" \
+      OMP_NUM_THREADS=$3 "${mpi[@]}" -np "$2" "$exe" "$deck_file" --overwrite --set neighbor.method="\"$search\"" \
         --set output.directory="\"$dir\"" --threads "$3" > "$log"
     fi
     local t; t=$(grep -m1 'timing:' "$log")
     local get; get() { echo "$t" | tr ' ' '\n' | awk -F= -v k="$1" '$1 == k {print $2}'; }
     local rebuilds; rebuilds=$(awk '/neighbor list rebuilds/ {print $4}' "$log")
-    echo "polydem,$1,$psd,$ratio,$n,$2,$3,$steps,$(get seconds),$(get particle_steps_per_second)" >> "$out/step_bench.csv"
-    echo "polydem,$1,$psd,$ratio,$n,$2,$3,$steps,$(get seconds),$(get neighbor),$(get force),$(get comm),$(get other),$rebuilds" >> "$out/step_split.csv"
-    dt=$(awk '/^done:/ {for (i = 1; i <= NF; ++i) if ($i == "dt") print $(i + 2)}' "$log")
+    local servo; servo=$({ grep -m1 '  servo: servo=' "$log" || true; } | sed 's/.*servo=\([^ ]*\).*/\1/')
+    echo "polydem,$1,$label,$ratio,$n,$2,$3,$steps,$(get seconds),$(get particle_steps_per_second)" >> "$out/step_bench.csv"
+    echo "polydem,$1,$label,$ratio,$n,$2,$3,$steps,$(get seconds),$(get neighbor),$(get force),$(get comm),$(get other),$rebuilds,$servo" >> "$out/step_split.csv"
+    if [ "$1" != triaxial ]; then dt=$(awk '/^done:/ {for (i = 1; i <= NF; ++i) if ($i == "dt") print $(i + 2)}' "$log"); fi
   }
+  shear=0
+  for tc in $triaxial_cases; do [ "$tc" = "$c" ] && shear=1; done
   run_lammps() {  # variant ranks
     local np=$2
-    local input=$out/runs/$deck.lmp_$1.in log=$out/runs/$deck.lmp_$1.np$np.log
+    local input=$out/runs/$tag.lmp_$1.in log=$out/runs/$tag.lmp_$1.np$np.log
     {
       echo "units si"
       echo "atom_style sphere"
@@ -153,18 +191,18 @@ DECK
       secs=$(echo "$loop" | awk '{print $4}')
       atoms=$(echo "$loop" | awk '{print $(NF-1)}')
       local rate_ps; rate_ps=$("$py" -c "print('%.6g' % ($atoms * $steps / $secs))")
-      echo "lammps,$1,$psd,$ratio,$n,$np,1,$steps,$secs,$rate_ps" >> "$out/step_bench.csv"
+      echo "lammps,$1,$label,$ratio,$n,$np,1,$steps,$secs,$rate_ps" >> "$out/step_bench.csv"
       local row; row=$(awk '/^Pair +\|/ {p=$5} /^Neigh +\|/ {nb=$5} /^Comm +\|/ {c=$5} /^Modify +\|/ {m=$5} /^Other +\|/ {o=$5}
                              /^Output +\|/ {w=$5} /^Neighbor list builds/ {b=$5}
                              END {printf "%s,%s,%s,%s,%s", nb, p, c, m + o + w, b}' "$log")
-      echo "lammps,$1,$psd,$ratio,$n,$np,1,$steps,$secs,$row" >> "$out/step_split.csv"
+      echo "lammps,$1,$label,$ratio,$n,$np,1,$steps,$secs,$row," >> "$out/step_split.csv"
     else
-      echo "lammps,$1,$psd,$ratio,$n,$np,1,$steps,failed,0" >> "$out/step_bench.csv"
+      echo "lammps,$1,$label,$ratio,$n,$np,1,$steps,failed,0" >> "$out/step_bench.csv"
       echo "  LAMMPS $1 failed or timed out: $log" >&2
     fi
   }
   k=2; awk -v r="$ratio" 'BEGIN {exit !(r >= 10)}' && k=3
-  echo "== $deck ($psd, ratio $ratio, N = $n, skin $skin m, axial rate $rate 1/s, $steps steps, $repeats rounds)"
+  echo "== $deck ($label, ratio $ratio, N = $n, skin $skin m, axial rate $rate 1/s, $steps steps, $repeats rounds$([ $shear = 1 ] && echo ", with the triaxial stage at I_dmax = $triaxial_i"))"
   for r in $(seq 1 "$repeats"); do
     if [ "$serial" = 1 ]; then
       run_polydem multi 1 1 multi_1x1
@@ -175,17 +213,25 @@ DECK
     run_polydem multi "$ranks" 1 "multi_${ranks}x1"
     run_lammps "multi$k" "$ranks"
     run_lammps bin "$ranks"
+    if [ "$shear" = 1 ]; then
+      [ "$serial" = 1 ] && run_polydem triaxial 1 1 triaxial_1x1
+      run_polydem triaxial 1 "$threads" "triaxial_1x$threads"
+      run_polydem triaxial "$ranks" 1 "triaxial_${ranks}x1"
+    fi
     echo "   round $r done (dt = $dt s)"
   done
 done
 
 "$py" - "$out/step_bench.csv" "$out/step_split.csv" <<'PY'
 import csv, statistics, sys
-rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["seconds"] != "failed"]
-split = list(csv.DictReader(open(sys.argv[2])))
+every = [r for r in csv.DictReader(open(sys.argv[1])) if r["seconds"] != "failed"]
+rows = [r for r in every if r["method"] != "triaxial"]
+shear_rows = [r for r in every if r["method"] == "triaxial"]
+every_split = list(csv.DictReader(open(sys.argv[2])))
+split = [r for r in every_split if r["method"] != "triaxial"]
 cases = sorted({(r["psd"], float(r["size_ratio"])) for r in rows}, key=lambda c: (c[0] != "log", c[1]))
 print("\nparticle-steps per second, median of the rounds:")
-print(f"{'psd':7} {'ratio':>5} {'N':>7} | one core: {'polydem':>9} {'LMP multi':>9} {'LMP bin':>9} {'ratio':>6} | "
+print(f"{'psd':14} {'ratio':>5} {'N':>7} | one core: {'polydem':>9} {'LMP multi':>9} {'LMP bin':>9} {'ratio':>6} | "
       f"two cores: {'pd 1xT':>9} {'pd Rx1':>9} {'LMP multi':>9} {'LMP bin':>9} {'ratio':>6}")
 def fmt(x):
     return f"{x:9.3g}" if x == x else f"{'-':>9}"
@@ -207,7 +253,7 @@ for psd, ratio in cases:
     lb = med("lammps", lambda r: r["ranks"] != "1" and r["method"] == "bin")
     r1 = s1 / best(l1m, l1b)
     r2 = best(pt, pr) / best(lm, lb)
-    print(f"{psd:7} {ratio:5g} {sel[0]['n']:>7} | one core: {fmt(s1)} {fmt(l1m)} {fmt(l1b)} {r1:6.2f} | "
+    print(f"{psd:14} {ratio:5g} {sel[0]['n']:>7} | one core: {fmt(s1)} {fmt(l1m)} {fmt(l1b)} {r1:6.2f} | "
           f"two cores: {fmt(pt)} {fmt(pr)} {fmt(lm)} {fmt(lb)} {r2:6.2f}")
 print("(ratio: best polydem / best LAMMPS, particle-steps per second)")
 print("\ntime split, median seconds (neighbor / force / comm / other, rebuilds):")
@@ -229,6 +275,30 @@ for psd, ratio in cases:
         if not sel:
             continue
         m = {k: statistics.median(float(r[k] or 0) for r in sel) for k in ("seconds", "neighbor", "force", "comm", "other", "rebuilds")}
-        print(f"  {psd:7} {ratio:5g} {label:15} total {m['seconds']:8.3f}: {m['neighbor']:7.3f} / {m['force']:7.3f} / "
+        print(f"  {psd:14} {ratio:5g} {label:15} total {m['seconds']:8.3f}: {m['neighbor']:7.3f} / {m['force']:7.3f} / "
               f"{m['comm']:7.3f} / {m['other']:7.3f}, {m['rebuilds']:.0f} rebuilds")
+if shear_rows:
+    print("\ntriaxial stage (constant p', the servo on) beside the plain run stage, particle-steps per second, medians;")
+    print("servo: its commands' share of the stage's wall time (median); triaxial / run: the rates' ratio:")
+    print(f"{'psd':14} {'ratio':>5} {'N':>7} | {'layout':6} {'run':>9} {'triaxial':>9} {'tri/run':>7} {'servo %':>7} "
+          f"| force / comm / other s (triaxial)")
+    layouts = (("1x1", lambda r: r["ranks"] == "1" and r["threads"] == "1"),
+               ("1xT", lambda r: r["ranks"] == "1" and r["threads"] != "1"),
+               ("Rx1", lambda r: r["ranks"] != "1"))
+    for psd, ratio in sorted({(r["psd"], float(r["size_ratio"])) for r in shear_rows}, key=lambda c: (c[0] != "log", c[1])):
+        for name, fits in layouts:
+            def rates(rs):
+                return [float(r["particle_steps_per_second"]) for r in rs
+                        if r["code"] == "polydem" and r["psd"] == psd and float(r["size_ratio"]) == ratio and fits(r)]
+            plain, shear = rates(rows), rates(shear_rows)
+            if not shear:
+                continue
+            sp = [r for r in every_split if r["method"] == "triaxial" and r["psd"] == psd
+                  and float(r["size_ratio"]) == ratio and fits(r)]
+            servo = statistics.median(100 * float(r["servo"] or 0) / float(r["seconds"]) for r in sp)
+            parts = {k: statistics.median(float(r[k] or 0) for r in sp) for k in ("force", "comm", "other")}
+            p = statistics.median(plain) if plain else float("nan")
+            t = statistics.median(shear)
+            print(f"{psd:14} {ratio:5g} {sp[0]['n']:>7} | {name:6} {fmt(p)} {fmt(t)} {t / p:7.3f} {servo:7.2f} "
+                  f"| {parts['force']:.3f} / {parts['comm']:.3f} / {parts['other']:.3f}")
 PY

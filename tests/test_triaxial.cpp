@@ -157,10 +157,12 @@ const Prepared& prepared(double ratio) {
 struct ShearResult {
   Diagnostics end;
   ServoQuality quality;
+  std::int64_t interval = 0;  //!< steps between servo commands
 };
 
 //! Constant-p triaxial shear of a copy of the prepared sample at μ = 0.3 to ε1 = 1 %.
-ShearResult shear(double ratio, const std::string& method, double inertial_number) {
+ShearResult shear(double ratio, const std::string& method, double inertial_number,
+                  std::int64_t control_interval = 0) {
   const Prepared& p = prepared(ratio);
   SimulationState s = p.state;
   HostParticles copy = s.particles.copy_to_host();  // a deep copy: the cache stays untouched
@@ -177,6 +179,7 @@ ShearResult shear(double ratio, const std::string& method, double inertial_numbe
   t.density = 2650.0;
   t.axial_strain_rate = inertial_number * std::sqrt(1e5 / 2650.0) / p.sizes.d_max;
   t.target_axial_strain = 0.01;
+  t.control_interval = control_interval;
   auto loading = std::make_shared<TriaxialLoading>(t, contacts);
   sim.add_module(contacts);
   sim.add_module(loading);
@@ -186,6 +189,7 @@ ShearResult shear(double ratio, const std::string& method, double inertial_numbe
   ShearResult r;
   r.end = measure(sim.state(), *contacts, p.sizes, ref, 2650.0, false);
   r.quality = loading->quality();
+  r.interval = loading->control_interval();
   EXPECT_GE(loading->axial_strain(sim.state()), 0.01);
   return r;
 }
@@ -212,4 +216,64 @@ TEST(Triaxial, ConstantMeanStressServoHoldsPDuringShearAtTwoSizeRatios) {
     RecordProperty("servo_rms_ratio_" + std::to_string(static_cast<int>(ratio)), std::to_string(r.quality.rms()));
     RecordProperty("servo_max_ratio_" + std::to_string(static_cast<int>(ratio)), std::to_string(r.quality.max_error));
   }
+}
+
+TEST(Triaxial, ServoStressSumsAreTheLoveWeberSumOverTheContacts) {
+  // The servo's lean reduction against the sum written out over the contact records (force on
+  // i times the branch vector from j to i) and against the diagnostics' full reduction.
+  const Prepared& p = prepared(2.0);
+  SimulationState s = p.state;
+  HostParticles copy = s.particles.copy_to_host();
+  s.particles = Particles();
+  s.particles.copy_from_host(copy);
+  Simulation sim(std::move(s), IntegratorSettings{});
+  ContactSettings contact;
+  contact.method = "multi";
+  contact.skin = 0.1 * 1e-3 / 2.0;
+  auto contacts = std::make_shared<ContactModule>(contact, paper_material(0.5, 0.3));
+  sim.add_module(contacts);
+  sim.setup();
+  sim.run(50);  // tangential forces too
+  // A set-up pass at the end state: the slot forces and the records then evaluate the law at the
+  // same velocities (a step's pass sees the half-step ones).
+  sim.setup();
+  const SimulationState& st = sim.state();
+  const physics::StressSums lean = physics::stress_sums(contacts->forces(), st.particles, st.box);
+  const physics::ContactSums full = physics::contact_sums(contacts->forces(), st.particles, st.box);
+  const physics::ContactRecords records = contacts->forces().contact_records(st.particles, st.box);
+  const auto fn = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), records.normal_force);
+  const auto ft = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), records.tangential_force);
+  const auto l = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), records.branch);
+  ASSERT_GT(records.count, 300);
+  double written_out[3][3] = {};
+  for (int c = 0; c < records.count; ++c)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) written_out[a][b] += (fn(c, a) + ft(c, a)) * l(c, b);
+  const double scale = std::fabs(written_out[0][0]) + std::fabs(written_out[1][1]) + std::fabs(written_out[2][2]);
+  ASSERT_GT(scale, 0.0);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      EXPECT_NEAR(lean.force_branch[a][b], written_out[a][b], 1e-12 * scale) << a << b;
+      EXPECT_NEAR(lean.force_branch[a][b], full.force_branch[a][b], 1e-12 * scale) << a << b;
+    }
+  EXPECT_NEAR(lean.stiffness_branch2 / full.stiffness_branch2, 1.0, 1e-12);
+  // Per rank summed over the ranks by the module; on one rank, the same numbers.
+  const physics::StressSums module_sums = contacts->stress_sums(st);
+  EXPECT_EQ(module_sums.force_branch[2][2], lean.force_branch[2][2]);
+}
+
+TEST(Triaxial, AutomaticCommandIntervalHoldsPAsCommandsEveryTenStepsDo) {
+  // The servo commands every τ/50 steps by default. On this small sample τ is short, so the
+  // automatic interval is only a few steps; the quality must match the fixed 10-step schedule
+  // (measured: both rms ~1 %) and the shear response must be the same.
+  const ShearResult automatic = shear(2.0, "multi", 5e-3);
+  const ShearResult every_ten = shear(2.0, "multi", 5e-3, 10);
+  EXPECT_GE(automatic.interval, 1);
+  EXPECT_NE(automatic.interval, 10);  // otherwise the comparison tests nothing
+  EXPECT_LT(automatic.quality.rms(), 1.5 * every_ten.quality.rms() + 1e-3);
+  EXPECT_NEAR(automatic.end.eta / every_ten.end.eta, 1.0, 0.03);
+  EXPECT_NEAR(automatic.end.p / every_ten.end.p, 1.0, 0.02);
+  RecordProperty("automatic_interval", std::to_string(automatic.interval));
+  RecordProperty("rms_automatic", std::to_string(automatic.quality.rms()));
+  RecordProperty("rms_every_ten", std::to_string(every_ten.quality.rms()));
 }

@@ -139,6 +139,7 @@ StageConfig read_stage(TableReader t) {
     // The lateral servo must follow the shear: a tighter time constant than for compression
     // (measured: 1 wave crossing holds p within 1 % rms at I = 5e-3, 5 crossings give 8 %).
     s.relaxation = t.real("relaxation", RealRange::closed(0.2, 1e4), 1.0);
+    s.control_interval = t.integer("control_interval", IntRange{0, 1000000}, s.control_interval);
   } else {
     s.steps = t.integer("max_steps", IntRange{1, INT64_MAX / 2});
     s.pressure = t.real("pressure", RealRange::open(0.0, 1e10), "Pa");

@@ -64,6 +64,7 @@ struct StageConfig {
   double lateral_stress = 1e5;        //!< σ3 for constant_lateral (Pa)
   double axial_strain = 0.02;         //!< stop at this ε1
   double wall_time = 0.0;             //!< stop after this many wall-clock seconds (0: none)
+  std::int64_t control_interval = 0;  //!< triaxial: steps between servo commands (0: automatic, τ/50)
 };
 
 struct OutputConfig {

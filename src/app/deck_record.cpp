@@ -131,6 +131,7 @@ std::vector<DeckValue> deck_values(const RunConfig& c) {
       add(p + "axial_strain", real(t.axial_strain));
       add(p + "wall_time", real(t.wall_time));
       add(p + "relaxation", real(t.relaxation));
+      add(p + "control_interval", std::to_string(t.control_interval));
     } else {
       add(p + "max_steps", std::to_string(t.steps));
       add(p + "pressure", real(t.pressure));

@@ -59,11 +59,12 @@ namespace {
 //! The time split of a stage, LAMMPS style: each phase's largest time over the ranks, with the
 //! rest ("other": integration, servos, diagnostics, output) from the total. A fixed key=value
 //! line that perf/step_bench.sh parses.
+//! `servo`: seconds in the stage's servo commands (part of "other"), printed as servo=; < 0: no servo.
 void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes& after, std::int64_t steps,
-                      const SimulationState& state) {
-  double phases[3] = {after.neighbor - before.neighbor, after.force - before.force, after.comm - before.comm};
+                      const SimulationState& state, double servo) {
+  double phases[4] = {after.neighbor - before.neighbor, after.force - before.force, after.comm - before.comm, servo};
   long long particles = static_cast<long long>(state.particles.size());
-  MPI_Allreduce(MPI_IN_PLACE, phases, 3, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, phases, 4, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   MPI_Allreduce(MPI_IN_PLACE, &seconds, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   MPI_Allreduce(MPI_IN_PLACE, &particles, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
   if (steps <= 0 || seconds <= 0.0) return;
@@ -73,6 +74,10 @@ void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes
               "force=%.6g comm=%.6g other=%.6g (%.0f/%.0f/%.0f/%.0f %%)\n",
               seconds, static_cast<long long>(steps), particles, rate, phases[0], phases[1], phases[2], other,
               100 * phases[0] / seconds, 100 * phases[1] / seconds, 100 * phases[2] / seconds, 100 * other / seconds);
+  if (servo >= 0.0)
+    std::printf("  servo: servo=%.6g s in its commands (stress sums, rank reduction, control law), %.1f %% of the "
+                "stage, within other\n",
+                phases[3], 100 * phases[3] / seconds);
 }
 
 // --- 1. Check ------------------------------------------------------------------------------------
@@ -654,6 +659,9 @@ struct Loading {
   std::shared_ptr<StepModule> module() const {
     return triaxial ? std::static_pointer_cast<StepModule>(triaxial) : std::static_pointer_cast<StepModule>(servo);
   }
+  double command_seconds() const {
+    return triaxial ? triaxial->command_seconds() : servo ? servo->command_seconds() : 0.0;
+  }
 };
 
 //! The stage's loading, added to `simulation` (a run stage sets the box's strain rate instead).
@@ -668,6 +676,7 @@ Loading add_loading(const RunConfig& config, const StageConfig& stage, const Siz
     settings.target_axial_strain = stage.axial_strain;
     settings.wall_seconds = stage.wall_time;
     settings.relaxation = stage.relaxation;
+    settings.control_interval = stage.control_interval;
     settings.density = config.material.density;
     // ε̇1 from the inertial number with the chosen diameter; d̄ is measured now, over the
     // particles with at least 2 contacts.
@@ -815,8 +824,9 @@ void report_stage_end(const RunConfig& config, const StageConfig& stage, const L
                 triaxial->axial_strain(simulation.state()), d.eta, d.solid_fraction, d.mechanical_coordination,
                 d.non_rattler_fraction);
     if (stage.lateral == "constant_p")
-      std::printf("  servo quality after eps_1 = 0.1 %%: |p - p'|/p' rms %.3e, max %.3e\n", triaxial->quality().rms(),
-                  triaxial->quality().max_error);
+      std::printf("  servo quality after eps_1 = 0.1 %%: |p - p'|/p' rms %.3e, max %.3e (a command every %lld steps)\n",
+                  triaxial->quality().rms(), triaxial->quality().max_error,
+                  static_cast<long long>(triaxial->control_interval()));
     simulation.state().box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
   }
   if (const auto& servo = loading.servo) {
@@ -882,10 +892,12 @@ bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed
   }
   const std::int64_t remaining = stage.steps - (simulation.state().step - at.first_step);
   const PhaseTimes before = contacts->phase_times();
+  const double servo_before = loading.command_seconds();
   FencedClock stage_clock;
   const std::int64_t taken = simulation.run(remaining);
   clear_progress_line();
-  print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state());
+  print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state(),
+                   loading.module() ? loading.command_seconds() - servo_before : -1.0);
   summary.steps += taken;
   if (outputs.series) outputs.series->write();
   const bool out_of_time = loading.triaxial && loading.triaxial->out_of_time();

@@ -7,6 +7,14 @@ namespace polydem::physics {
 namespace {
 
 constexpr int contact_sum_count = 1 + 9 + 9 + 3;
+constexpr int stress_sum_count = 9 + 1;
+
+//! k_c |l_c|² of one contact: k_c = 3/2 · (4/3) E* a the Hertz tangent stiffness, a = sqrt(R* δ).
+KOKKOS_INLINE_FUNCTION double hertz_stiffness_branch2(double normal_modulus, double ri, double rj, double overlap,
+                                                      double distance) {
+  const double r_eff = ri * rj / (ri + rj);
+  return 1.5 * normal_modulus * math::sqrt(r_eff * overlap) * distance * distance;
+}
 
 //! Array reduction over list rows (the form of reducer shared by Kokkos 3.4 and 4.x).
 struct ContactSumFunctor {
@@ -18,27 +26,35 @@ struct ContactSumFunctor {
   SlotVectorView slot_force;
   double normal_modulus;
 
+  // A row's sums in locals, added to the thread's sums once per row: through `sum` every term
+  // would be a load and a store (the compiler cannot keep them in registers across the views'
+  // loads), which made this reduction cost as much as half a force pass.
   KOKKOS_INLINE_FUNCTION void operator()(const int i, double* sum) const {
+    double row[contact_sum_count] = {};
+    const MinimumImage image(box);  // the branch vectors of the force pass, bit for bit
+    const Vec3 xi = load3(particles.position, i);
+    const double ri = particles.radius(i);
     for (int s = offsets(i); s < offsets(i + 1); ++s) {
       const int j = neighbors(s);
-      const Vec3 branch = box.minimum_image(load3(particles.position, i) - load3(particles.position, j));
+      const Vec3 branch = image(xi - load3(particles.position, j));
       const double distance = math::sqrt(norm2(branch));
-      const double overlap = particles.radius(i) + particles.radius(j) - distance;
+      const double rj = particles.radius(j);
+      const double overlap = ri + rj - distance;
       if (overlap <= 0.0) continue;
       const Vec3 f = load3(slot_force, s);
       const Vec3 n = (1.0 / distance) * branch;
-      sum[0] += 1.0;
+      row[0] += 1.0;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) {
-          sum[1 + 3 * a + b] += f[a] * branch[b];
-          sum[10 + 3 * a + b] += n[a] * n[b];
+          row[1 + 3 * a + b] += f[a] * branch[b];
+          row[10 + 3 * a + b] += n[a] * n[b];
         }
       const double fn = dot(f, n);
-      sum[19] += math::fabs(fn);
-      sum[20] += math::sqrt(norm2(f));
-      const double r_eff = particles.radius(i) * particles.radius(j) / (particles.radius(i) + particles.radius(j));
-      sum[21] += 1.5 * normal_modulus * math::sqrt(r_eff * overlap) * distance * distance;
+      row[19] += math::fabs(fn);
+      row[20] += math::sqrt(norm2(f));
+      row[21] += hertz_stiffness_branch2(normal_modulus, ri, rj, overlap, distance);
     }
+    for (int k = 0; k < contact_sum_count; ++k) sum[k] += row[k];
   }
   KOKKOS_INLINE_FUNCTION void init(double* sum) const {
     for (int k = 0; k < contact_sum_count; ++k) sum[k] = 0.0;
@@ -49,6 +65,47 @@ struct ContactSumFunctor {
   }
   KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
     for (int k = 0; k < contact_sum_count; ++k) dst[k] += src[k];
+  }
+};
+
+//! The servo's part of ContactSumFunctor (the same terms, so the same values up to sum order).
+struct StressSumFunctor {
+  using value_type = double[];
+  int value_count = stress_sum_count;
+  Particles particles;
+  PeriodicBox box;
+  Kokkos::View<int*, MemSpace> offsets, neighbors;
+  SlotVectorView slot_force;
+  double normal_modulus;
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int i, double* sum) const {
+    double row[stress_sum_count] = {};
+    const MinimumImage image(box);  // the branch vectors of the force pass, bit for bit
+    const Vec3 xi = load3(particles.position, i);
+    const double ri = particles.radius(i);
+    for (int s = offsets(i); s < offsets(i + 1); ++s) {
+      const int j = neighbors(s);
+      const Vec3 branch = image(xi - load3(particles.position, j));
+      const double distance = math::sqrt(norm2(branch));
+      const double rj = particles.radius(j);
+      const double overlap = ri + rj - distance;
+      if (overlap <= 0.0) continue;
+      const Vec3 f = load3(slot_force, s);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) row[3 * a + b] += f[a] * branch[b];
+      row[9] += hertz_stiffness_branch2(normal_modulus, ri, rj, overlap, distance);
+    }
+    for (int k = 0; k < stress_sum_count; ++k) sum[k] += row[k];
+  }
+  KOKKOS_INLINE_FUNCTION void init(double* sum) const {
+    for (int k = 0; k < stress_sum_count; ++k) sum[k] = 0.0;
+  }
+  // Kokkos 3.4 joins through volatile references, 4.x without: both overloads.
+  KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
+    for (int k = 0; k < stress_sum_count; ++k) dst[k] += src[k];
+  }
+  KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
+    for (int k = 0; k < stress_sum_count; ++k) dst[k] += src[k];
   }
 };
 
@@ -113,6 +170,27 @@ ContactSums contact_sums(const ContactForces& forces, const Particles& particles
   out.normal_force = sum[19];
   out.force = sum[20];
   out.stiffness_branch2 = sum[21];
+  return out;
+}
+
+StressSums stress_sums(const ContactForces& forces, const Particles& particles, const PeriodicBox& box) {
+  if (!forces.slot_forces_kept())
+    throw std::logic_error(
+        "stress_sums: the last contact pass was told not to keep its per-contact forces "
+        "(ContactForces::compute with keep_slot_forces = false)");
+  StressSumFunctor f;
+  f.particles = particles;
+  f.box = box;
+  f.offsets = forces.list().offsets;
+  f.neighbors = forces.list().neighbors;
+  f.slot_force = forces.slot_force();
+  f.normal_modulus = forces.params().normal_modulus;
+  double sum[stress_sum_count] = {};
+  Kokkos::parallel_reduce("polydem::stress_sums", Kokkos::RangePolicy<ExecSpace>(0, forces.list().count), f, sum);
+  StressSums out;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) out.force_branch[a][b] = sum[3 * a + b];
+  out.stiffness_branch2 = sum[9];
   return out;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/fenced_clock.hpp"
 #include "physics/contact_statistics.hpp"
 
 namespace polydem::app {
@@ -15,7 +16,7 @@ void IsotropicServo::setup(SimulationState&) { converged_ = false; }
 void IsotropicServo::after_setup(SimulationState& state) { control(state); }
 
 void IsotropicServo::control(SimulationState& state) {
-  const physics::ContactSums sums = contacts_->contact_sums(state);
+  const physics::StressSums sums = contacts_->stress_sums(state);
   const double volume = state.box.volume();
   const double p = (sums.force_branch[0][0] + sums.force_branch[1][1] + sums.force_branch[2][2]) / (3.0 * volume);
   const double stiffness = sums.stiffness_branch2 / (3.0 * volume);
@@ -54,11 +55,15 @@ StepReads IsotropicServo::reads_of_step(const SimulationState& state) const {
 }
 
 void IsotropicServo::end_of_step(SimulationState& state) {
-  if (state.step % settings_.control_interval == 0) control(state);
-  if (state.step % settings_.check_interval == 0 && in_equilibrium(state)) {
+  const bool command = state.step % settings_.control_interval == 0, check = state.step % settings_.check_interval == 0;
+  if (!command && !check) return;
+  FencedClock clock;
+  if (command) control(state);
+  if (check && in_equilibrium(state)) {
     converged_ = true;
     state.box.strain_rate = Vec3{{0.0, 0.0, 0.0}};
   }
+  command_seconds_ += clock.lap();
 }
 
 }  // namespace polydem::app

@@ -46,6 +46,8 @@ class IsotropicServo : public StepModule {
   bool converged() const { return converged_; }
   //! The last equilibrium check (for the stage summary).
   const Diagnostics& last_check() const { return last_; }
+  //! Wall seconds spent in commands and equilibrium checks so far.
+  double command_seconds() const { return command_seconds_; }
 
  private:
   void control(SimulationState& state);
@@ -55,6 +57,7 @@ class IsotropicServo : public StepModule {
   std::shared_ptr<const ContactModule> contacts_;
   bool converged_ = false;
   Diagnostics last_;
+  double command_seconds_ = 0.0;
 };
 
 }  // namespace polydem::app

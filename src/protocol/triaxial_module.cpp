@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "physics/contact_statistics.hpp"
+#include "core/fenced_clock.hpp"
+#include "run/rank_reduce.hpp"
 
 namespace polydem::app {
 
@@ -15,6 +17,8 @@ void TriaxialLoading::setup(SimulationState& state) {
   start_ = std::chrono::steady_clock::now();
   quality_ = ServoQuality{};
   integral_rate_[0] = integral_rate_[1] = 0.0;
+  interval_fixed_ = settings_.control_interval > 0;
+  interval_ = interval_fixed_ ? settings_.control_interval : 10;
   // The axial rate from the start; the lateral servo's first command once forces exist.
   state.box.strain_rate = Vec3{{0.5 * settings_.axial_strain_rate, 0.5 * settings_.axial_strain_rate,
                                 -settings_.axial_strain_rate}};
@@ -29,7 +33,7 @@ void TriaxialLoading::control(SimulationState& state) {
     box.strain_rate = Vec3{{-0.5 * axial_rate, -0.5 * axial_rate, axial_rate}};
     return;
   }
-  const physics::ContactSums sums = contacts_->contact_sums(state);
+  const physics::StressSums sums = contacts_->stress_sums(state);
   const double volume = box.volume();
   double sigma[3];
   for (int d = 0; d < 3; ++d) sigma[d] = sums.force_branch[d][d] / volume;
@@ -54,7 +58,13 @@ void TriaxialLoading::control(SimulationState& state) {
     servo.target_stress = lateral_target;
     servo.relaxation = settings_.relaxation;
     const double tau = physics::servo_relaxation_time(servo, stiffness, 0.6, settings_.density, longest);
-    const double interval = settings_.control_interval * state.timestep;
+    if (!interval_fixed_) {
+      // Once per stage (a restart takes it from the checkpoint): the command steps stay regular.
+      interval_ = std::max<std::int64_t>(
+          1, static_cast<std::int64_t>(std::floor(tau / (settings_.commands_per_relaxation * state.timestep))));
+      interval_fixed_ = true;
+    }
+    const double interval = interval_ * state.timestep;
     const double cap = 10.0 * settings_.axial_strain_rate + 0.1 * settings_.target_pressure / (stiffness * tau);
     for (int d = 0; d < 2; ++d) {
       const double proportional = (sigma[d] - lateral_target) / (stiffness * tau);
@@ -74,6 +84,8 @@ void TriaxialLoading::save_state(std::map<std::string, double>& out) const {
   out["triaxial.quality_samples"] = quality_.samples;
   out["triaxial.quality_sum_squares"] = quality_.sum_squares;
   out["triaxial.quality_max"] = quality_.max_error;
+  out["triaxial.control_interval"] = static_cast<double>(interval_);
+  out["triaxial.control_interval_fixed"] = interval_fixed_ ? 1.0 : 0.0;
 }
 
 void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
@@ -83,6 +95,11 @@ void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
   quality_.samples = in.at("triaxial.quality_samples");
   quality_.sum_squares = in.at("triaxial.quality_sum_squares");
   quality_.max_error = in.at("triaxial.quality_max");
+  // Checkpoints written before the automatic interval commanded every 10 steps.
+  const auto interval = in.find("triaxial.control_interval");
+  const auto fixed = in.find("triaxial.control_interval_fixed");
+  interval_ = interval == in.end() ? 10 : static_cast<std::int64_t>(interval->second);
+  interval_fixed_ = interval == in.end() || fixed == in.end() || fixed->second != 0.0;
 }
 
 StepReads TriaxialLoading::reads_of_step(const SimulationState& state) const {
@@ -90,19 +107,27 @@ StepReads TriaxialLoading::reads_of_step(const SimulationState& state) const {
   // reaches the target strain is the stage's last, which the driver measures. (A stop for the
   // wall-time budget writes a checkpoint only, which reads no per-contact force.)
   if (axial_strain(state) >= settings_.target_axial_strain) return StepReads{};
-  const bool command = (state.step + 1) % settings_.control_interval == 0 && settings_.lateral != "constant_volume";
+  const bool command = (state.step + 1) % interval_ == 0 && settings_.lateral != "constant_volume";
   return StepReads{command, false};
 }
 
 void TriaxialLoading::end_of_step(SimulationState& state) {
-  if (state.step % settings_.control_interval == 0) control(state);
+  if (state.step % interval_ != 0) return;
+  FencedClock clock;
+  control(state);
+  command_seconds_ += clock.lap();
 }
 
 bool TriaxialLoading::stop_requested(const SimulationState& state) const {
-  if (settings_.wall_seconds > 0.0 &&
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > settings_.wall_seconds) {
-    out_of_time_ = true;
-    return true;
+  // The wall clock is read on command steps only, and the ranks agree on it (each one's clock
+  // started at its own set-up): a rank that stopped alone would leave the others waiting.
+  if (settings_.wall_seconds > 0.0 && state.step % interval_ == 0) {
+    const bool over =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() > settings_.wall_seconds;
+    if (any_rank(state.comm, over)) {
+      out_of_time_ = true;
+      return true;
+    }
   }
   return axial_strain(state) >= settings_.target_axial_strain;
 }

@@ -29,7 +29,13 @@ struct TriaxialSettings {
   double target_axial_strain = 0.02;   //!< stop at ε1 (compression positive)
   double wall_seconds = 0.0;           //!< stop after this much wall time (0: no limit)
   double relaxation = 1.0;             //!< servo time constant, in stress-wave crossing times
-  std::int64_t control_interval = 10;  //!< steps between servo updates
+  //! Steps between servo commands; 0: automatic, τ / commands_per_relaxation, fixed at the stage's
+  //! first command that sees contacts (until then every 10 steps).
+  std::int64_t control_interval = 0;
+  //! Commands per servo time constant τ in automatic mode: the PI law acts on a time scale of τ
+  //! (a wave crossing), so 50 commands per τ follow it closely while the stress is measured on a
+  //! small share of the steps (measured: results/triaxial_cost.md).
+  double commands_per_relaxation = 50.0;
   double density = 0.0;
   double settle_strain = 1e-3;         //!< servo statistics start after this axial strain
 };
@@ -55,6 +61,11 @@ class TriaxialLoading : public StepModule {
   const ServoQuality& quality() const { return quality_; }
   double axial_strain(const SimulationState& state) const { return -std::log(state.box.length[2] / reference_z_); }
   bool out_of_time() const { return out_of_time_; }
+  //! Steps between servo commands in use (automatic: 10 until the first command with contacts).
+  std::int64_t control_interval() const { return interval_; }
+  //! Wall seconds spent in the servo's commands so far (stress sums, their reduction over the
+  //! ranks, the control law): the servo's share of a step, reported in the stage's time split.
+  double command_seconds() const { return command_seconds_; }
 
  private:
   void control(SimulationState& state);
@@ -63,6 +74,9 @@ class TriaxialLoading : public StepModule {
   std::shared_ptr<const ContactModule> contacts_;
   double reference_z_ = 1.0;
   ServoQuality quality_;
+  double command_seconds_ = 0.0;
+  std::int64_t interval_ = 10;
+  bool interval_fixed_ = false;
   double integral_rate_[2] = {0.0, 0.0};  //!< the servo's integral term per lateral axis (1/s)
   std::chrono::steady_clock::time_point start_;
   mutable bool out_of_time_ = false;

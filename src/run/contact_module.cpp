@@ -62,12 +62,23 @@ void ContactModule::rebuild(SimulationState& state) {
   built_ = true;
 }
 
-physics::ContactSums ContactModule::contact_sums(const SimulationState& state) const {
+void ContactModule::require_slot_forces(const SimulationState& state) const {
   if (!forces_.slot_forces_kept())
     throw std::logic_error("step " + std::to_string(state.step) +
                            ": stress sums asked for, but no module said it reads them at this step "
                            "(StepModule::reads_of_step), so the contact pass did not keep its per-contact forces");
+}
+
+physics::ContactSums ContactModule::contact_sums(const SimulationState& state) const {
+  require_slot_forces(state);
   physics::ContactSums sums = physics::contact_sums(forces_, state.particles, state.box);
+  if (exchange_) sum_over_ranks(exchange_->comm(), sums);
+  return sums;
+}
+
+physics::StressSums ContactModule::stress_sums(const SimulationState& state) const {
+  require_slot_forces(state);
+  physics::StressSums sums = physics::stress_sums(forces_, state.particles, state.box);
   if (exchange_) sum_over_ranks(exchange_->comm(), sums);
   return sums;
 }

@@ -55,6 +55,9 @@ class ContactModule : public StepModule {
 
   //! Sums over the contacts of every rank (each pair is stored on exactly one).
   physics::ContactSums contact_sums(const SimulationState& state) const;
+  //! The stress and stiffness sums a servo reads (physics::stress_sums), over every rank: one
+  //! reduction over the ranks per command.
+  physics::StressSums stress_sums(const SimulationState& state) const;
   //! Contacts per owned particle, including those stored on other ranks (size: owned particles).
   Kokkos::View<int*, MemSpace> contact_counts(const SimulationState& state) const;
   //! Contacts, the largest overlap ratio and finiteness over every rank.
@@ -99,6 +102,8 @@ class ContactModule : public StepModule {
 
  private:
   void rebuild(SimulationState& state);
+  //! Throws unless the last contact pass kept its per-contact forces (sums would read stale ones).
+  void require_slot_forces(const SimulationState& state) const;
   //! The ghosts of restore_ghosts(), if pending.
   void exchange_restored_ghosts(SimulationState& state);
 

@@ -46,7 +46,8 @@ std::int64_t Simulation::run(std::int64_t steps) {
   bool kick_pending = false;  // the last step's final half kick, left for the next first sweep
   for (; taken < steps; ++taken) {
     bool stop = false;
-    for (auto& m : modules_) stop = stop || m->stop_requested(state_);
+    // Every module is asked, even after one said stop: some answer collectively over the ranks.
+    for (auto& m : modules_) stop = m->stop_requested(state_) || stop;
     if (stop) break;
 
     const PeriodicBox next = deformed(state_.box, dt);      // box strain at the current rates
