@@ -78,8 +78,18 @@ refused c "stages" one_stage.toml "${one[@]}" --set output.directory='"c"' --res
 "$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' > e.log
 refused e "nothing to run" one_stage.toml "${one[@]}" --set stage.1.steps=200 --set output.directory='"e"' \
   --restart e/checkpoint_0000000200.h5
-refused e "nothing to run" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 \
-  --set output.directory='"e"' --restart e/checkpoint_0000000400.h5
+# The same checkpoint (the end of run e's last stage) with run e's own deck: the run is over, as
+# after a crash between that checkpoint and the exit. Exit 0, nothing touched; with final.data
+# lost too, the restart writes it again from the checkpoint, byte for byte.
+before=$(state e)
+"$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' \
+  --restart e/checkpoint_0000000400.h5 > e2.log || fail "the restart of a complete run failed: $(cat e2.log)"
+grep -q "nothing left to run" e2.log && grep -q "is complete" e2.log || fail "no 'complete' message: $(cat e2.log)"
+[ "$(state e)" = "$before" ] || fail "the restart of a complete run touched e/"
+mv e/final.data e_final.data
+"$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' \
+  --restart e > e3.log || fail "the restart of a complete run without final.data failed: $(cat e3.log)"
+cmp -s e/final.data e_final.data || fail "final.data written again differs from the run's"
 
 # --- Item 9: deck changes at a restart -------------------------------------------------------------
 refused c "sample.particles" "$quick" "${base[@]}" --set sample.particles=300 --set output.directory='"c"' \

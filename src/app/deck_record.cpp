@@ -1,5 +1,6 @@
 #include "app/deck_record.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <set>
@@ -185,7 +186,20 @@ DeckReview review_restart_deck(const RunConfig& config, const std::map<std::stri
 
   // Checks that need no record (older checkpoints too).
   const std::size_t needed = at.stage + (at.stage_complete ? 2 : 1);
-  if (config.stages.size() < needed) {
+  // The stage count of the run that wrote the checkpoint (0: not recorded, an earlier polydem).
+  std::size_t recorded_stages = 0;
+  for (const auto& [k, v] : recorded)
+    if (k.rfind(std::string(kDeckPrefix) + "stage.", 0) == 0)
+      recorded_stages = std::max<std::size_t>(
+          recorded_stages, std::strtoul(k.c_str() + std::string(kDeckPrefix).size() + 6, nullptr, 10));
+  if (at.stage_complete && config.stages.size() == at.stage + 1 && recorded_stages == config.stages.size()) {
+    // Not a deck that asks for less than the checkpoint holds: the run is over. A job restarted
+    // after a crash in its last moments (after the checkpoint, before the exit) ends here.
+    r.run_complete = true;
+    r.lines.push_back("stages: the checkpoint is at the end of stage " + std::to_string(at.stage + 1) +
+                      ", the last of its run and of the deck: nothing left to run (a deck with more stages goes "
+                      "on from here)");
+  } else if (config.stages.size() < needed) {
     const std::string text =
         "stages: the checkpoint was written " + std::string(at.stage_complete ? "at the end" : "in the middle") +
         " of stage " + std::to_string(at.stage + 1) + ", the deck has " + std::to_string(config.stages.size()) +

@@ -51,6 +51,9 @@ struct CheckpointPosition {
 struct DeckReview {
   std::vector<std::string> lines;    //!< one per difference (applied / ignored / refused), and notes
   std::vector<std::string> refused;  //!< the refused ones (non-empty: the restart must not go on)
+  //! The checkpoint is at the end of the last stage of the run that wrote it, and the deck has
+  //! that run's stages: nothing is left to run (a crash between that checkpoint and the exit).
+  bool run_complete = false;
 };
 
 //! Compares `config` with the values recorded in `recorded` (a checkpoint's extras strings; an

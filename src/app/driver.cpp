@@ -369,7 +369,8 @@ void check_directory(const RunConfig& config, const RunStart& start, bool overwr
 }
 
 //! The deck against the checkpoint (one line per difference; refused ones throw).
-void review_restart(const RunConfig& config, const RunStart& start, std::size_t particles) {
+//! Returns whether the run is complete (DeckReview::run_complete).
+bool review_restart(const RunConfig& config, const RunStart& start, std::size_t particles) {
   const Checkpoint& c = *start.checkpoint;
   CheckpointPosition at;
   at.stage = static_cast<std::size_t>(c.extras.numbers.at("stage"));
@@ -402,6 +403,7 @@ void review_restart(const RunConfig& config, const RunStart& start, std::size_t 
     throw std::invalid_argument(config.input_file + ": restart: the checkpoint's time step " + fmt(c.state.timestep) +
                                 " s is above the stable limit " + fmt(limit) + " s of the deck's [material] (ten "
                                 "times its automatic value " + fmt(automatic) + " s)");
+  return review.run_complete;
 }
 
 //! The density of the deck against the masses of the particles: left out with a sample file, it
@@ -465,6 +467,8 @@ struct CheckedStart {
   RunIdentity identity;            //!< rank 0
   bool write_identity = false;     //!< rank 0: phase 2 writes run.toml
   std::vector<std::string> to_remove;  //!< rank 0: --overwrite
+  //! A restart from a checkpoint at the end of its run's last stage (every rank): nothing to run.
+  bool run_complete = false;
 };
 
 std::shared_ptr<ContactModule> make_contacts(const RunConfig& config, double d_min, const Checkpoint* checkpoint,
@@ -483,8 +487,11 @@ CheckedStart check_start(const RunConfig& deck, const std::string& restart, bool
   if (start.checkpoint) {
     on_root(rank, [&] {
       check_directory(config, start, overwrite, c.identity, c.write_identity, c.to_remove);
-      review_restart(config, start, start.initial.particles.size());
+      c.run_complete = review_restart(config, start, start.initial.particles.size());
     });
+    int complete = c.run_complete ? 1 : 0;
+    MPI_Bcast(&complete, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    c.run_complete = complete != 0;
   }
   c.decomposition.emplace(MPI_COMM_WORLD, config.domain.grid, start.initial.box);
   c.sizes = sample_sizes(start.initial.particles, rank);
@@ -1031,6 +1038,22 @@ RunSummary run_simulation(const RunConfig& deck, const std::string& restart, boo
   MPI_Bcast(&automatic, 1, MPI_DOUBLE, 0, MPI_COMM_WORLD);
   std::string run_id = checked.identity.run_id;
   broadcast_string(run_id);
+  if (checked.run_complete) {
+    // Its final.data is there unless the crash came before it: then the normal path below (no
+    // stage to run) writes it from the checkpoint; otherwise nothing is touched.
+    int have_final = 0;
+    if (rank == 0) have_final = std::filesystem::exists(std::filesystem::path(config.output.directory) / "final.data");
+    MPI_Bcast(&have_final, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    if (have_final) {
+      if (rank == 0)
+        std::printf("restart: the run in %s/ is complete (its final.data is there); nothing written\n",
+                    config.output.directory.c_str());
+      RunSummary summary;
+      summary.output_directory = config.output.directory;
+      summary.timestep = start.timestep;
+      return summary;
+    }
+  }
 
   // 2. Prepare the state.
   const std::filesystem::path out_dir = prepare_output(config, checked, rank, ranks);
