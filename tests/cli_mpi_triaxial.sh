@@ -47,4 +47,15 @@ for name, exact in (("connectivity.csv", ("step", "contacts_per_particle", "part
         assert all(abs(float(x["mean_normal_force"]) / float(y["mean_normal_force"]) - 1) < 1e-7 for x, y in zip(a, b))
 print("distributions on 1 and 2 ranks: identical histograms")
 PY
+# Prepared on 2 ranks, its stage-end checkpoint restarted on 2 ranks: each rank gets its own lists
+# back and the ghosts they index, and the triaxial stage reads the contacts (d-bar, the step-0 row)
+# before its first step, so the ghosts must be there first (they were not: a double free). The
+# shear continues bit for bit as in the uninterrupted 2-rank run.
+"$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
+  --set output.directory='"whole2"' --set output.stage_checkpoints=true > whole2.log
+ckpt2=$(grep -o "end of stage 2: checkpoint [^ ]*" whole2.log | awk '{print $NF}')
+"$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
+  --set output.directory='"resumed2"' --restart "$ckpt2" > resumed2.log 2>&1 || { tail -20 resumed2.log; exit 1; }
+cmp -s <(tail -n +2 whole2/final.data) <(tail -n +2 resumed2/final.data) || { echo "the 2-rank shear from its stage-end checkpoint differs"; exit 1; }
+echo "shear from a 2-rank stage-end checkpoint on 2 ranks: bitwise"
 echo "cli_mpi_triaxial: OK"

@@ -1058,6 +1058,7 @@ RunSummary run_simulation(const RunConfig& deck, const std::string& restart, boo
   // 2. Prepare the state.
   const std::filesystem::path out_dir = prepare_output(config, checked, rank, ranks);
   Simulation simulation = make_simulation(config, start);
+  contacts->exchange_restored_ghosts(simulation.state());
 
   // 3. Assemble what outlives a stage.
   const Checkpoint* checkpoint = start.checkpoint ? &*start.checkpoint : nullptr;

@@ -88,6 +88,10 @@ class ContactModule : public StepModule {
   //! setup() or resume(), before anything reads them: the same ghosts in the same order, so the
   //! lists stay valid and no rebuild is taken (a bitwise continuation).
   void restore_ghosts(std::vector<std::vector<int>> send_lists);
+  //! The ghosts of restore_ghosts(), if pending (collective; nothing to do otherwise). Called as
+  //! soon as the restored state exists: a stage's set-up reads the contacts (the triaxial stage's
+  //! d̄, diagnostics) before setup() or resume(), and the restored lists index those ghosts.
+  void exchange_restored_ghosts(SimulationState& state);
   //! Continue from saved pair records instead (a restart on several ranks, or on another rank
   //! count): the next pre_force rebuilds the lists and every pair takes its history from them.
   //! `records` carriers are indices of the owned particles of the state being continued.
@@ -104,8 +108,6 @@ class ContactModule : public StepModule {
   void rebuild(SimulationState& state);
   //! Throws unless the last contact pass kept its per-contact forces (sums would read stale ones).
   void require_slot_forces(const SimulationState& state) const;
-  //! The ghosts of restore_ghosts(), if pending.
-  void exchange_restored_ghosts(SimulationState& state);
 
   ContactSettings settings_;
   std::unique_ptr<neighbor::NeighborSearch> search_;
