@@ -4,6 +4,7 @@
 
     scripts/shear_cost.py STEP_BENCH_CSV [--polydem build/polydem] [--decks A1.2,A5,...]
                           [--inertial 5e-3,1e-3,1e-4,1e-5,1e-6] [--strain 0.01]
+                          [--pressure 1e5] [--scaled N]
 
 Per paper deck (inputs/paper/*.toml, at its own N and at the N given by --scaled):
   steps per 1 %      = 0.01 / (eps_dot * dt),  eps_dot = I_dmax sqrt(p'/rho) / d_max  (the triaxial
@@ -23,6 +24,7 @@ import re
 import statistics
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 root = Path(__file__).resolve().parent.parent
@@ -38,8 +40,13 @@ def deck_values(deck):
 
 
 def timestep(polydem, deck):
-    out = subprocess.run([polydem, str(deck), "--check", "--set", "sample.particles=3000"],
-                         capture_output=True, text=True, check=True).stdout
+    # --check refuses a used output directory: point it at an empty one.
+    with tempfile.TemporaryDirectory() as scratch:
+        run = subprocess.run([polydem, str(deck), "--check", "--set", "sample.particles=3000",
+                              "--set", f'output.directory="{scratch}/check"'], capture_output=True, text=True)
+    if run.returncode != 0:
+        sys.exit(f"shear_cost.py: {polydem} {deck} --check failed:\n{run.stdout}{run.stderr}")
+    out = run.stdout
     m = re.search(r"dt = 0\.1 sqrt\(m_min / K_max\) = ([0-9.e+-]+) s", out)
     if not m:
         sys.exit(f"shear_cost.py: no automatic time step in the --check output of {deck}")

@@ -52,10 +52,24 @@ PY
 # before its first step, so the ghosts must be there first (they were not: a double free). The
 # shear continues bit for bit as in the uninterrupted 2-rank run.
 "$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
-  --set output.directory='"whole2"' --set output.stage_checkpoints=true > whole2.log
-ckpt2=$(grep -o "end of stage 2: checkpoint [^ ]*" whole2.log | awk '{print $NF}')
+  --set output.directory='"whole2"' --set output.stage_checkpoints=true --set output.checkpoint=2000 \
+  --set output.keep_checkpoints=100 > whole2.log 2>&1 || { tail -20 whole2.log; exit 1; }
+ckpt2=$(grep -o "end of stage 2: checkpoint [^ ]*" whole2.log | awk '{print $NF}' || true)
+[ -f "$ckpt2" ] || { echo "no stage-2 checkpoint in whole2.log"; tail -20 whole2.log; exit 1; }
 "$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
   --set output.directory='"resumed2"' --restart "$ckpt2" > resumed2.log 2>&1 || { tail -20 resumed2.log; exit 1; }
 cmp -s <(tail -n +2 whole2/final.data) <(tail -n +2 resumed2/final.data) || { echo "the 2-rank shear from its stage-end checkpoint differs"; exit 1; }
+# And from a periodic checkpoint in the middle of the shear: the servo's state (its integral
+# terms and its automatic command interval) comes back with it, so the rest is bitwise too.
+step2=${ckpt2##*_}; step2=$((10#${step2%.h5}))
+mid=""
+for f in whole2/checkpoint_*.h5; do s=${f##*_}; s=$((10#${s%.h5})); [ $s -gt $step2 ] && [ -z "$mid" ] && mid=$f; done
+[ -n "$mid" ] || { echo "no checkpoint in the middle of stage 3"; ls whole2; exit 1; }
+grep -q "a command every [0-9]* steps" whole2.log || { echo "no command interval reported"; exit 1; }
+grep -q "a command every 10 steps" whole2.log && { echo "the automatic interval is the fixed one: the restart tests nothing"; exit 1; }
+"$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
+  --set output.directory='"mid2"' --restart "$mid" > mid2.log 2>&1 || { tail -20 mid2.log; exit 1; }
+cmp -s <(tail -n +2 whole2/final.data) <(tail -n +2 mid2/final.data) || { echo "the shear from $mid differs"; exit 1; }
+echo "shear from the mid-stage checkpoint $mid on 2 ranks: bitwise"
 echo "shear from a 2-rank stage-end checkpoint on 2 ranks: bitwise"
 echo "cli_mpi_triaxial: OK"

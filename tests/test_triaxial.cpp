@@ -256,6 +256,19 @@ TEST(Triaxial, ServoStressSumsAreTheLoveWeberSumOverTheContacts) {
       EXPECT_NEAR(lean.force_branch[a][b], written_out[a][b], 1e-12 * scale) << a << b;
       EXPECT_NEAR(lean.force_branch[a][b], full.force_branch[a][b], 1e-12 * scale) << a << b;
     }
+  // The affine stiffness written out: k = 3/2 · (4/3) E* sqrt(R* δ) per contact (dF/dδ of Hertz's
+  // F = (4/3) E* sqrt(R*) δ^1.5; normal_modulus is (4/3) E*), times |l|².
+  const auto ci = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), records.i);
+  const auto cj = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), records.j);
+  const auto overlap = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), records.overlap);
+  const auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), st.particles.radius);
+  double stiffness = 0.0;
+  for (int c = 0; c < records.count; ++c) {
+    const double r_eff = radius(ci(c)) * radius(cj(c)) / (radius(ci(c)) + radius(cj(c)));
+    const double l2 = l(c, 0) * l(c, 0) + l(c, 1) * l(c, 1) + l(c, 2) * l(c, 2);
+    stiffness += 1.5 * contacts->forces().params().normal_modulus * std::sqrt(r_eff * overlap(c)) * l2;
+  }
+  EXPECT_NEAR(lean.stiffness_branch2 / stiffness, 1.0, 1e-12);
   EXPECT_NEAR(lean.stiffness_branch2 / full.stiffness_branch2, 1.0, 1e-12);
   // Per rank summed over the ranks by the module; on one rank, the same numbers.
   const physics::StressSums module_sums = contacts->stress_sums(st);
@@ -268,7 +281,9 @@ TEST(Triaxial, AutomaticCommandIntervalHoldsPAsCommandsEveryTenStepsDo) {
   // (measured: both rms ~1 %) and the shear response must be the same.
   const ShearResult automatic = shear(2.0, "multi", 5e-3);
   const ShearResult every_ten = shear(2.0, "multi", 5e-3, 10);
-  EXPECT_GE(automatic.interval, 1);
+  // τ/50 here: one wave crossing of this 400-particle cell is ~400 steps (measured interval 8).
+  EXPECT_GE(automatic.interval, 4);
+  EXPECT_LE(automatic.interval, 16);
   EXPECT_NE(automatic.interval, 10);  // otherwise the comparison tests nothing
   EXPECT_LT(automatic.quality.rms(), 1.5 * every_ten.quality.rms() + 1e-3);
   EXPECT_NEAR(automatic.end.eta / every_ten.end.eta, 1.0, 0.03);

@@ -75,8 +75,8 @@ void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes
               seconds, static_cast<long long>(steps), particles, rate, phases[0], phases[1], phases[2], other,
               100 * phases[0] / seconds, 100 * phases[1] / seconds, 100 * phases[2] / seconds, 100 * other / seconds);
   if (servo >= 0.0)
-    std::printf("  servo: servo=%.6g s in its commands (stress sums, rank reduction, control law), %.1f %% of the "
-                "stage, within other\n",
+    std::printf("  servo: servo=%.6g s in its commands (stress sums over the ranks, control law; a servo stage's "
+                "equilibrium checks too), %.1f %% of the stage, within other\n",
                 phases[3], 100 * phases[3] / seconds);
 }
 
@@ -207,6 +207,24 @@ struct RunStart {
   std::string checkpoint_path;  //!< a restart's checkpoint file
 };
 
+//! The grid a restart decomposes on (every rank): the deck's, unless it asks for the automatic one
+//! on the writer's rank count, where the writer's grid continues. The automatic choice depends on
+//! the box, which a triaxial stage has reshaped (and x and y of a lateral servo differ in their
+//! last bits): chosen again, it could split another axis, and each rank's lists and ghosts could
+//! not come back (a rebuild, another summation order: the restart would not be bitwise).
+std::array<int, 3> restart_grid(const RunConfig& config, const Checkpoint* on_root, int ranks) {
+  std::array<int, 3> grid = config.domain.grid;
+  const bool automatic = grid[0] == 0 && grid[1] == 0 && grid[2] == 0;
+  int writer[4] = {0, 0, 0, 0};
+  if (on_root) {
+    writer[0] = on_root->ranks;
+    for (int d = 0; d < 3; ++d) writer[1 + d] = on_root->grid[static_cast<std::size_t>(d)];
+  }
+  MPI_Bcast(writer, 4, MPI_INT, 0, MPI_COMM_WORLD);
+  if (automatic && writer[0] == ranks) grid = {{writer[1], writer[2], writer[3]}};
+  return grid;
+}
+
 //! A restart: rank 0 reads the file; on several ranks it deals the state out (distribute_checkpoint).
 //! A failure to read is reported on every rank, so that none waits for the others.
 RunStart read_restart(const RunConfig& config, const std::string& restart, int rank, int ranks) {
@@ -234,7 +252,7 @@ RunStart read_restart(const RunConfig& config, const std::string& restart, int r
     // Every rank learns the box first (the automatic grid depends on it).
     PeriodicBox box = rank == 0 ? checkpoint->state.box : PeriodicBox{};
     MPI_Bcast(&box, static_cast<int>(sizeof(PeriodicBox) / sizeof(double)), MPI_DOUBLE, 0, MPI_COMM_WORLD);
-    const comm::Decomposition d(MPI_COMM_WORLD, config.domain.grid, box);
+    const comm::Decomposition d(MPI_COMM_WORLD, restart_grid(config, rank == 0 ? &*checkpoint : nullptr, ranks), box);
     const Checkpoint* root_copy = rank == 0 ? &*checkpoint : nullptr;
     Checkpoint part = distribute_checkpoint(root_copy, d);
     checkpoint = std::move(part);
@@ -493,7 +511,11 @@ CheckedStart check_start(const RunConfig& deck, const std::string& restart, bool
     MPI_Bcast(&complete, 1, MPI_INT, 0, MPI_COMM_WORLD);
     c.run_complete = complete != 0;
   }
-  c.decomposition.emplace(MPI_COMM_WORLD, config.domain.grid, start.initial.box);
+  // A restart on several ranks: the grid read_restart dealt the particles out on.
+  const std::array<int, 3> grid = start.checkpoint && ranks > 1
+                                      ? restart_grid(config, rank == 0 ? &*start.checkpoint : nullptr, ranks)
+                                      : config.domain.grid;
+  c.decomposition.emplace(MPI_COMM_WORLD, grid, start.initial.box);
   c.sizes = sample_sizes(start.initial.particles, rank);
   c.sample_size = start.initial.particles.size();
   const double skin = start.checkpoint ? start.checkpoint->skin : config.neighbor.skin * c.sizes.d_min;

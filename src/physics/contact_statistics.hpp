@@ -23,7 +23,8 @@ ContactSums contact_sums(const ContactForces& forces, const Particles& particles
 
 //! What a stress servo reads of the contacts at each command: the Love–Weber numerator and the
 //! affine stiffness, the same quantities as in ContactSums (equal to them up to the order of the
-//! sums) at about a third of the cost: no fabric, no force magnitudes, no contact count.
+//! sums) at about three quarters of its cost (measured: perf/RESULTS.md, "Triaxial stage"; the
+//! gathers of j's position dominate both): no fabric, no force magnitudes, no contact count.
 struct StressSums {
   double force_branch[3][3] = {};  //!< Σ_c f_c ⊗ l_c (N·m), as ContactSums::force_branch
   double stiffness_branch2 = 0.0;  //!< Σ_c k_c |l_c|², as ContactSums::stiffness_branch2

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "physics/contact_statistics.hpp"
 #include "core/fenced_clock.hpp"
+#include "physics/contact_statistics.hpp"
 #include "run/rank_reduce.hpp"
 
 namespace polydem::app {
@@ -58,10 +58,13 @@ void TriaxialLoading::control(SimulationState& state) {
     servo.target_stress = lateral_target;
     servo.relaxation = settings_.relaxation;
     const double tau = physics::servo_relaxation_time(servo, stiffness, 0.6, settings_.density, longest);
-    if (!interval_fixed_) {
-      // Once per stage (a restart takes it from the checkpoint): the command steps stay regular.
-      interval_ = std::max<std::int64_t>(
-          1, static_cast<std::int64_t>(std::floor(tau / (settings_.commands_per_relaxation * state.timestep))));
+    // Once per stage, when the sample carries the load it is sheared at (p within half of p'; a
+    // loose start would give a long τ): the command steps stay regular from then on, and a
+    // restart takes the interval from its checkpoint. The largest over the ranks, so that every
+    // rank commands (and reduces) at the same steps whatever the bits of its sums.
+    if (!interval_fixed_ && std::fabs(p - settings_.target_pressure) < 0.5 * settings_.target_pressure) {
+      const double steps = std::floor(tau / (settings_.commands_per_relaxation * state.timestep));
+      interval_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(max_over_ranks(state.comm, steps)));
       interval_fixed_ = true;
     }
     const double interval = interval_ * state.timestep;
@@ -95,11 +98,17 @@ void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
   quality_.samples = in.at("triaxial.quality_samples");
   quality_.sum_squares = in.at("triaxial.quality_sum_squares");
   quality_.max_error = in.at("triaxial.quality_max");
-  // Checkpoints written before the automatic interval commanded every 10 steps.
+  // An interval the deck sets applies from the restart on; otherwise the checkpoint's continues
+  // (checkpoints written before the automatic interval commanded every 10 steps).
   const auto interval = in.find("triaxial.control_interval");
   const auto fixed = in.find("triaxial.control_interval_fixed");
-  interval_ = interval == in.end() ? 10 : static_cast<std::int64_t>(interval->second);
-  interval_fixed_ = interval == in.end() || fixed == in.end() || fixed->second != 0.0;
+  if (settings_.control_interval > 0) {
+    interval_ = settings_.control_interval;
+    interval_fixed_ = true;
+  } else {
+    interval_ = interval == in.end() ? 10 : static_cast<std::int64_t>(interval->second);
+    interval_fixed_ = interval == in.end() || fixed == in.end() || fixed->second != 0.0;
+  }
 }
 
 StepReads TriaxialLoading::reads_of_step(const SimulationState& state) const {

@@ -29,12 +29,13 @@ struct TriaxialSettings {
   double target_axial_strain = 0.02;   //!< stop at ε1 (compression positive)
   double wall_seconds = 0.0;           //!< stop after this much wall time (0: no limit)
   double relaxation = 1.0;             //!< servo time constant, in stress-wave crossing times
-  //! Steps between servo commands; 0: automatic, τ / commands_per_relaxation, fixed at the stage's
-  //! first command that sees contacts (until then every 10 steps).
+  //! Steps between servo commands; 0: automatic, τ / commands_per_relaxation (at least 1), fixed at
+  //! the stage's first command with contacts and p within half of p_target (every 10 steps until
+  //! then).
   std::int64_t control_interval = 0;
   //! Commands per servo time constant τ in automatic mode: the PI law acts on a time scale of τ
   //! (a wave crossing), so 50 commands per τ follow it closely while the stress is measured on a
-  //! small share of the steps (measured: results/triaxial_cost.md).
+  //! small share of the steps (measured: perf/RESULTS.md, "Triaxial stage").
   double commands_per_relaxation = 50.0;
   double density = 0.0;
   double settle_strain = 1e-3;         //!< servo statistics start after this axial strain
