@@ -16,22 +16,17 @@ KOKKOS_INLINE_FUNCTION double hertz_stiffness_branch2(double normal_modulus, dou
   return 1.5 * normal_modulus * math::sqrt(r_eff * overlap) * distance * distance;
 }
 
-//! Array reduction over list rows (the form of reducer shared by Kokkos 3.4 and 4.x).
-struct ContactSumFunctor {
-  using value_type = double[];
-  int value_count = contact_sum_count;
+//! The contacts of one list row, with what every sum over contacts needs: the branch vector of
+//! the force pass (bit for bit), its length, the overlap, both radii and the slot's force.
+struct ContactRows {
   Particles particles;
   PeriodicBox box;
   Kokkos::View<int*, MemSpace> offsets, neighbors;
   SlotVectorView slot_force;
-  double normal_modulus;
 
-  // A row's sums in locals, added to the thread's sums once per row: through `sum` every term
-  // would be a load and a store (the compiler cannot keep them in registers across the views'
-  // loads), which made this reduction cost as much as half a force pass.
-  KOKKOS_INLINE_FUNCTION void operator()(const int i, double* sum) const {
-    double row[contact_sum_count] = {};
-    const MinimumImage image(box);  // the branch vectors of the force pass, bit for bit
+  template <class Visit>
+  KOKKOS_INLINE_FUNCTION void each_contact(const int i, Visit&& visit) const {
+    const MinimumImage image(box);
     const Vec3 xi = load3(particles.position, i);
     const double ri = particles.radius(i);
     for (int s = offsets(i); s < offsets(i + 1); ++s) {
@@ -41,73 +36,76 @@ struct ContactSumFunctor {
       const double rj = particles.radius(j);
       const double overlap = ri + rj - distance;
       if (overlap <= 0.0) continue;
-      const Vec3 f = load3(slot_force, s);
-      const Vec3 n = (1.0 / distance) * branch;
-      row[0] += 1.0;
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) {
-          row[1 + 3 * a + b] += f[a] * branch[b];
-          row[10 + 3 * a + b] += n[a] * n[b];
-        }
-      const double fn = dot(f, n);
-      row[19] += math::fabs(fn);
-      row[20] += math::sqrt(norm2(f));
-      row[21] += hertz_stiffness_branch2(normal_modulus, ri, rj, overlap, distance);
+      visit(load3(slot_force, s), branch, distance, overlap, ri, rj);
     }
-    for (int k = 0; k < contact_sum_count; ++k) sum[k] += row[k];
-  }
-  KOKKOS_INLINE_FUNCTION void init(double* sum) const {
-    for (int k = 0; k < contact_sum_count; ++k) sum[k] = 0.0;
-  }
-  // Kokkos 3.4 joins through volatile references, 4.x without: both overloads.
-  KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
-    for (int k = 0; k < contact_sum_count; ++k) dst[k] += src[k];
-  }
-  KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
-    for (int k = 0; k < contact_sum_count; ++k) dst[k] += src[k];
   }
 };
 
-//! The servo's part of ContactSumFunctor (the same terms, so the same values up to sum order).
-struct StressSumFunctor {
+//! Array reduction over list rows (the form of reducer shared by Kokkos 3.4 and 4.x) of the
+//! per-contact terms `Terms::add` writes. A row's sums stay in locals, added to the thread's sums
+//! once per row: through `sum` every term would be a load and a store (the compiler cannot keep
+//! them in registers across the views' loads).
+template <int Count, class Terms>
+struct RowReduction {
   using value_type = double[];
-  int value_count = stress_sum_count;
-  Particles particles;
-  PeriodicBox box;
-  Kokkos::View<int*, MemSpace> offsets, neighbors;
-  SlotVectorView slot_force;
+  int value_count = Count;
+  ContactRows rows;
   double normal_modulus;
 
   KOKKOS_INLINE_FUNCTION void operator()(const int i, double* sum) const {
-    double row[stress_sum_count] = {};
-    const MinimumImage image(box);  // the branch vectors of the force pass, bit for bit
-    const Vec3 xi = load3(particles.position, i);
-    const double ri = particles.radius(i);
-    for (int s = offsets(i); s < offsets(i + 1); ++s) {
-      const int j = neighbors(s);
-      const Vec3 branch = image(xi - load3(particles.position, j));
-      const double distance = math::sqrt(norm2(branch));
-      const double rj = particles.radius(j);
-      const double overlap = ri + rj - distance;
-      if (overlap <= 0.0) continue;
-      const Vec3 f = load3(slot_force, s);
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) row[3 * a + b] += f[a] * branch[b];
-      row[9] += hertz_stiffness_branch2(normal_modulus, ri, rj, overlap, distance);
-    }
-    for (int k = 0; k < stress_sum_count; ++k) sum[k] += row[k];
+    double row[Count] = {};
+    const double modulus = normal_modulus;
+    rows.each_contact(i, [&](const Vec3& f, const Vec3& branch, double distance, double overlap, double ri,
+                             double rj) { Terms::add(row, f, branch, distance, overlap, ri, rj, modulus); });
+    for (int k = 0; k < Count; ++k) sum[k] += row[k];
   }
   KOKKOS_INLINE_FUNCTION void init(double* sum) const {
-    for (int k = 0; k < stress_sum_count; ++k) sum[k] = 0.0;
+    for (int k = 0; k < Count; ++k) sum[k] = 0.0;
   }
   // Kokkos 3.4 joins through volatile references, 4.x without: both overloads.
   KOKKOS_INLINE_FUNCTION void join(double* dst, const double* src) const {
-    for (int k = 0; k < stress_sum_count; ++k) dst[k] += src[k];
+    for (int k = 0; k < Count; ++k) dst[k] += src[k];
   }
   KOKKOS_INLINE_FUNCTION void join(volatile double* dst, const volatile double* src) const {
-    for (int k = 0; k < stress_sum_count; ++k) dst[k] += src[k];
+    for (int k = 0; k < Count; ++k) dst[k] += src[k];
   }
 };
+
+//! ContactSums' terms: count, Σ f ⊗ l, fabric Σ n ⊗ n, Σ |f_n|, Σ |f|, affine stiffness.
+struct ContactSumTerms {
+  KOKKOS_INLINE_FUNCTION static void add(double* row, const Vec3& f, const Vec3& branch, double distance,
+                                         double overlap, double ri, double rj, double modulus) {
+    const Vec3 n = (1.0 / distance) * branch;
+    row[0] += 1.0;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        row[1 + 3 * a + b] += f[a] * branch[b];
+        row[10 + 3 * a + b] += n[a] * n[b];
+      }
+    row[19] += math::fabs(dot(f, n));
+    row[20] += math::sqrt(norm2(f));
+    row[21] += hertz_stiffness_branch2(modulus, ri, rj, overlap, distance);
+  }
+};
+
+//! The servo's part of them (the same terms, so the same values up to sum order).
+struct StressSumTerms {
+  KOKKOS_INLINE_FUNCTION static void add(double* row, const Vec3& f, const Vec3& branch, double distance,
+                                         double overlap, double ri, double rj, double modulus) {
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) row[3 * a + b] += f[a] * branch[b];
+    row[9] += hertz_stiffness_branch2(modulus, ri, rj, overlap, distance);
+  }
+};
+
+template <int Count, class Terms>
+void reduce_rows(const ContactForces& forces, const Particles& particles, const PeriodicBox& box, const char* label,
+                 double (&sum)[Count]) {
+  RowReduction<Count, Terms> f;
+  f.rows = ContactRows{particles, box, forces.list().offsets, forces.list().neighbors, forces.slot_force()};
+  f.normal_modulus = forces.params().normal_modulus;
+  Kokkos::parallel_reduce(label, Kokkos::RangePolicy<ExecSpace>(0, forces.list().count), f, sum);
+}
 
 constexpr int connectivity_count = 8;
 
@@ -151,15 +149,8 @@ ContactSums contact_sums(const ContactForces& forces, const Particles& particles
     throw std::logic_error(
         "contact_sums: the last contact pass was told not to keep its per-contact forces "
         "(ContactForces::compute with keep_slot_forces = false)");
-  ContactSumFunctor f;
-  f.particles = particles;
-  f.box = box;
-  f.offsets = forces.list().offsets;
-  f.neighbors = forces.list().neighbors;
-  f.slot_force = forces.slot_force();
-  f.normal_modulus = forces.params().normal_modulus;
   double sum[contact_sum_count] = {};
-  Kokkos::parallel_reduce("polydem::contact_sums", Kokkos::RangePolicy<ExecSpace>(0, forces.list().count), f, sum);
+  reduce_rows<contact_sum_count, ContactSumTerms>(forces, particles, box, "polydem::contact_sums", sum);
   ContactSums out;
   out.contacts = sum[0];
   for (int a = 0; a < 3; ++a)
@@ -178,15 +169,8 @@ StressSums stress_sums(const ContactForces& forces, const Particles& particles, 
     throw std::logic_error(
         "stress_sums: the last contact pass was told not to keep its per-contact forces "
         "(ContactForces::compute with keep_slot_forces = false)");
-  StressSumFunctor f;
-  f.particles = particles;
-  f.box = box;
-  f.offsets = forces.list().offsets;
-  f.neighbors = forces.list().neighbors;
-  f.slot_force = forces.slot_force();
-  f.normal_modulus = forces.params().normal_modulus;
   double sum[stress_sum_count] = {};
-  Kokkos::parallel_reduce("polydem::stress_sums", Kokkos::RangePolicy<ExecSpace>(0, forces.list().count), f, sum);
+  reduce_rows<stress_sum_count, StressSumTerms>(forces, particles, box, "polydem::stress_sums", sum);
   StressSums out;
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) out.force_branch[a][b] = sum[3 * a + b];
