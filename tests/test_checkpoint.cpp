@@ -3,6 +3,8 @@
 // a write killed half-way leaves the previous checkpoint readable and restartable; the stop flag
 // of SIGTERM/SIGINT ends a run between steps.
 #include <gtest/gtest.h>
+
+#include <cstring>
 #include <hdf5.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -172,6 +174,52 @@ TEST(Checkpoint, RestartContinuesBitwiseIntoAFreshSimulation) {
   EXPECT_EQ(loaded.extras.strings, extras.strings);
   EXPECT_EQ(loaded.friction, 0.3);
   fs::remove_all(dir);
+}
+
+// The writer streams every array through a block buffer and hashes it in a separate pass, in the
+// format's order: written in blocks of 7 rows (every array crosses block boundaries, the last
+// block is partial), the file holds the same data and checksum as one written in a single block,
+// loads, and continues the run bitwise.
+TEST(Checkpoint, StreamedInSmallBlocksTheFileHoldsTheSameDataAndContinuesBitwise) {
+  const fs::path one = fresh_directory("checkpoint_one_block"), small = fresh_directory("checkpoint_small_blocks");
+  const std::int64_t before = app::set_checkpoint_block_rows(1 << 30);
+  const std::string whole = checkpoint_after_half(one);
+  app::set_checkpoint_block_rows(7);
+  const std::string blocks = checkpoint_after_half(small);
+  app::set_checkpoint_block_rows(before);
+
+  const auto checksum = [](const std::string& path) {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    const hid_t a = H5Aopen(f, "content_checksum", H5P_DEFAULT);
+    long long value = 0;
+    H5Aread(a, H5T_NATIVE_LLONG, &value);
+    H5Aclose(a);
+    H5Fclose(f);
+    return value;
+  };
+  EXPECT_EQ(checksum(whole), checksum(blocks));
+  const app::Checkpoint a = app::load_checkpoint(whole), b = app::load_checkpoint(blocks);
+  ASSERT_GT(a.list.pairs(), 7 * 3) << "too few slots to cross blocks";
+  const HostParticles pa = a.state.particles.copy_to_host(), pb = b.state.particles.copy_to_host();
+  EXPECT_EQ(pa.id, pb.id);
+  EXPECT_EQ(pa.level, pb.level);
+  EXPECT_EQ(pa.radius, pb.radius);
+  ASSERT_EQ(pa.size(), pb.size());
+  EXPECT_EQ(0, std::memcmp(pa.position.data(), pb.position.data(), pa.size() * sizeof(Vec3)));
+  EXPECT_EQ(0, std::memcmp(pa.angular_velocity.data(), pb.angular_velocity.data(), pa.size() * sizeof(Vec3)));
+  EXPECT_EQ(a.record_carrier, b.record_carrier);
+  EXPECT_EQ(a.record_value, b.record_value);
+  const auto host_history = [](const app::Checkpoint& c) {
+    const auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), c.tangential_history);
+    return std::vector<double>(h.data(), h.data() + h.span());
+  };
+  EXPECT_EQ(host_history(a), host_history(b));
+
+  GasRun resumed = resume_from(blocks);
+  resumed.sim->run(kHalf);
+  expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+  fs::remove_all(one);
+  fs::remove_all(small);
 }
 
 TEST(Checkpoint, DamagedOrMismatchedFilesGiveClearErrors) {

@@ -361,6 +361,42 @@ TEST(Domain, ContactHistorySurvivesItsPairCrossingASubdomainBoundary) {
   if (run.exchange->decomposition().grid()[0] > 1) EXPECT_GE(crossings, 1);
 }
 
+// final.data's gather: every rank's particles on rank 0, by global id, every field with its
+// particle. Reference: the particles themselves, dealt out by a rule that scatters the ids over
+// the ranks and against their order (rank r holds ids r, r + R, ...; each rank in descending id).
+TEST(Domain, GatherByIdGivesEveryParticleOnceInIdOrderWithItsFields) {
+  const int rank = world_rank(), ranks = world_size();
+  const int n = 1000;
+  HostParticles mine;
+  for (int k = n - 1; k >= 0; --k) {
+    if (k % ranks != rank) continue;
+    const double x = 1e-3 * k;
+    mine.add_sphere(1000 + 7 * k, Vec3{{x, 2 * x, 3 * x}}, 1e-4 * (1 + k % 5), 2650.0);
+    mine.velocity.back() = Vec3{{-x, 0.5 * x, 0.25}};
+    mine.level.back() = k % 3;
+    mine.flags.back() = k % 2;
+  }
+  Particles owned;
+  owned.copy_from_host(mine);
+  const HostParticles all = comm::gather_particles(owned, MPI_COMM_WORLD, true);
+  if (rank != 0) {
+    EXPECT_EQ(all.size(), 0u);
+    return;
+  }
+  ASSERT_EQ(all.size(), static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const std::size_t i = static_cast<std::size_t>(k);
+    const double x = 1e-3 * k;
+    ASSERT_EQ(all.id[i], 1000 + 7 * k);
+    EXPECT_EQ(all.position[i][1], 2 * x);
+    EXPECT_EQ(all.velocity[i][0], -x);
+    EXPECT_EQ(all.radius[i], 1e-4 * (1 + k % 5));
+    EXPECT_EQ(all.level[i], k % 3);
+    EXPECT_EQ(all.flags[i], k % 2);
+    EXPECT_DOUBLE_EQ(all.mass[i], 2650.0 * 4.0 / 3.0 * M_PI * std::pow(all.radius[i], 3));
+  }
+}
+
 TEST(Domain, BadDecompositionRequestsFailOnEveryRankWithAClearMessage) {
   PeriodicBox box;
   box.length = Vec3{{4e-3, 4e-3, 4e-3}};

@@ -1,5 +1,9 @@
 #include "app/driver.hpp"
 
+#include <sys/resource.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <unistd.h>
 
 #include <algorithm>
@@ -78,6 +82,24 @@ void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes
     std::printf("  servo: servo=%.6g s in its commands (stress sums over the ranks, control law; a servo stage's "
                 "equilibrium checks too), %.1f %% of the stage, within other\n",
                 phases[3], 100 * phases[3] / seconds);
+}
+
+//! The run's peak resident memory (getrusage: the high-water mark of the whole process, sample
+//! generation, checkpoints and final.data included), the largest rank's and all ranks' together,
+//! and per particle. A fixed key=value line that perf/ scripts parse.
+void print_peak_memory(const SimulationState& state) {
+  struct rusage usage {};
+  getrusage(RUSAGE_SELF, &usage);
+  double peak[2] = {static_cast<double>(usage.ru_maxrss) * 1024.0, 0.0};  // ru_maxrss: KiB on Linux
+  peak[1] = peak[0];
+  long long particles = static_cast<long long>(state.particles.size());
+  MPI_Allreduce(MPI_IN_PLACE, &peak[0], 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &peak[1], 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &particles, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (particles <= 0) return;
+  std::printf("  memory: peak_rank_bytes=%.6g peak_total_bytes=%.6g bytes_per_particle=%.6g (peak resident, "
+              "largest rank / all ranks)\n",
+              peak[0], peak[1], peak[1] / static_cast<double>(particles));
 }
 
 // --- 1. Check ------------------------------------------------------------------------------------
@@ -1031,10 +1053,13 @@ void finish_run(const RunOutputs& outputs, Simulation& simulation, const Contact
   SimulationState& final_state = simulation.state();
   wrap_positions(final_state.box, final_state.particles.position, final_state.particles.size());
   // By global id, whatever the rank count: runs on different rank counts compare line by line.
-  const HostParticles all = comm::gather_particles(final_state.particles, MPI_COMM_WORLD);
-  if (rank == 0)
-    write_lammps_data((outputs.directory / "final.data").string(), final_state.box, all,
-                      "polydem final configuration");
+  {
+    const HostParticles all = comm::gather_particles(final_state.particles, MPI_COMM_WORLD);
+    if (rank == 0)
+      write_lammps_data((outputs.directory / "final.data").string(), final_state.box, all,
+                        "polydem final configuration");
+  }
+  print_peak_memory(final_state);
 }
 
 }  // namespace
@@ -1081,6 +1106,13 @@ RunSummary run_simulation(const RunConfig& deck, const std::string& restart, boo
   const std::filesystem::path out_dir = prepare_output(config, checked, rank, ranks);
   Simulation simulation = make_simulation(config, start);
   contacts->exchange_restored_ghosts(simulation.state());
+  // The simulation and the contact module hold the state now: the sample's host copy (rank 0)
+  // and the checkpoint's arrays would otherwise stay alive for the whole run.
+  start.initial.particles = HostParticles{};
+  if (start.checkpoint) start.checkpoint->release_arrays();
+#if defined(__GLIBC__)
+  malloc_trim(0);  // and the holes the file's reading left in the heap go back to the system
+#endif
 
   // 3. Assemble what outlives a stage.
   const Checkpoint* checkpoint = start.checkpoint ? &*start.checkpoint : nullptr;

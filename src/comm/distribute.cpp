@@ -89,31 +89,42 @@ HostParticles scatter_particles_to(const HostParticles& on_root, const std::vect
 }
 
 HostParticles gather_particles(const Particles& owned, MPI_Comm comm, bool by_id) {
-  const HostParticles mine = owned.copy_to_host();
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &ranks);
-  std::vector<double> send(mine.size() * kValues);
-  for (std::size_t i = 0; i < mine.size(); ++i) pack(mine, i, &send[kValues * i]);
-  int count = static_cast<int>(send.size());
-  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  std::vector<double> all;
-  if (rank == 0) {
-    std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
-    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
+  // At most one packed copy and one HostParticles alive at a time on any rank (a 1e6-particle
+  // final.data or checkpoint is written near the run's memory peak).
+  HostParticles gathered;
+  if (ranks == 1) {
+    gathered = owned.copy_to_host();
+  } else {
+    std::vector<double> all;
+    {
+      std::vector<double> send;
+      {
+        const HostParticles mine = owned.copy_to_host();
+        send.resize(mine.size() * kValues);
+        for (std::size_t i = 0; i < mine.size(); ++i) pack(mine, i, &send[kValues * i]);
+      }
+      int count = static_cast<int>(send.size());
+      std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
+      MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
+      if (rank == 0) {
+        std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
+        all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
+      }
+      MPI_Gatherv(send.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm);
+    }
+    if (rank != 0) return HostParticles{};
+    gathered = unpack(all);
   }
-  MPI_Gatherv(send.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm);
-  if (rank != 0) return HostParticles{};
-  HostParticles unordered = unpack(all);
-  if (!by_id) return unordered;
+  if (!by_id) return gathered;
   // By global id: the file does not depend on the rank count.
-  std::vector<std::size_t> order(unordered.size());
+  std::vector<std::size_t> order(gathered.size());
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return unordered.id[a] < unordered.id[b]; });
-  std::vector<double> sorted(all.size());
-  for (std::size_t k = 0; k < order.size(); ++k) pack(unordered, order[k], &sorted[kValues * k]);
-  return unpack(sorted);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return gathered.id[a] < gathered.id[b]; });
+  gathered.reorder(order);
+  return gathered;
 }
 
 }  // namespace polydem::comm

@@ -48,6 +48,24 @@ void HostParticles::append(const HostParticles& from, std::size_t i) {
   flags.push_back(from.flags[i]);
 }
 
+namespace {
+template <class T>
+void reorder_field(std::vector<T>& field, const std::vector<std::size_t>& order) {
+  std::vector<T> out(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) out[k] = field[order[k]];
+  field.swap(out);
+}
+}  // namespace
+
+void HostParticles::reorder(const std::vector<std::size_t>& order) {
+  if (order.size() != size()) throw std::invalid_argument("HostParticles::reorder: the order must cover every entry");
+  reorder_field(id, order);
+  for (auto* v : {&position, &velocity, &angular_velocity, &force, &torque}) reorder_field(*v, order);
+  for (auto* v : {&radius, &mass, &inertia}) reorder_field(*v, order);
+  reorder_field(level, order);
+  reorder_field(flags, order);
+}
+
 std::pair<double, double> radius_range(const Particles& particles, int count) {
   const ScalarView radius = particles.radius;
   using Reducer = Kokkos::MinMax<double>;

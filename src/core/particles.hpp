@@ -31,6 +31,9 @@ struct HostParticles {
   void add_sphere(GlobalId gid, const Vec3& x, double radius, double density);
   //! Append entry i of `from` (every field).
   void append(const HostParticles& from, std::size_t i);
+  //! Afterwards entry k holds what entry order[k] held (order: a permutation of [0, size())).
+  //! Field by field, so that it needs one field's worth of extra memory, not a second copy.
+  void reorder(const std::vector<std::size_t>& order);
 };
 
 class Particles {

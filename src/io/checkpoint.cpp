@@ -1,6 +1,7 @@
 #include "io/checkpoint.hpp"
 
 #include <algorithm>
+#include <optional>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -19,8 +20,12 @@ class Checksum {
  public:
   template <class T>
   void add(const std::vector<T>& v) {
-    const auto* bytes = reinterpret_cast<const unsigned char*>(v.data());
-    for (std::size_t k = 0; k < v.size() * sizeof(T); ++k) hash_ = (hash_ ^ bytes[k]) * 1099511628211ULL;
+    add(v.data(), v.size());
+  }
+  template <class T>
+  void add(const T* values, std::size_t count) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(values);
+    for (std::size_t k = 0; k < count * sizeof(T); ++k) hash_ = (hash_ ^ bytes[k]) * 1099511628211ULL;
   }
   std::int64_t value() const {
     std::int64_t out;
@@ -32,12 +37,6 @@ class Checksum {
   std::uint64_t hash_ = 1469598103934665603ULL;
 };
 
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out(3 * v.size());
-  for (std::size_t i = 0; i < v.size(); ++i)
-    for (int d = 0; d < 3; ++d) out[3 * i + d] = v[i][d];
-  return out;
-}
 std::vector<Vec3> unflatten(const std::vector<double>& v) {
   std::vector<Vec3> out(v.size() / 3);
   for (std::size_t i = 0; i < out.size(); ++i)
@@ -121,6 +120,9 @@ void capture_history_records(const SimulationState& state, const ContactModule& 
   const auto c = Kokkos::create_mirror_view_and_copy(HostSpace(), r.carrier);
   const auto p = Kokkos::create_mirror_view_and_copy(HostSpace(), r.partner);
   const auto v = Kokkos::create_mirror_view_and_copy(HostSpace(), r.value);
+  carrier.reserve(carrier.size() + static_cast<std::size_t>(r.count));
+  partner.reserve(partner.size() + static_cast<std::size_t>(r.count));
+  value.reserve(value.size() + 3 * static_cast<std::size_t>(r.count));
   for (int k = 0; k < r.count; ++k) {
     carrier.push_back(ids(c(k)));
     partner.push_back(p(k));
@@ -219,47 +221,167 @@ void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const dou
                                       "neighbor::reference_position");
 }
 
-void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
-  const HostParticles p = c.state.particles.copy_to_host();
-  HostArrays a;
-  a.id = p.id;
-  a.position = flatten(p.position);
-  a.velocity = flatten(p.velocity);
-  a.angular_velocity = flatten(p.angular_velocity);
-  a.force = flatten(p.force);
-  a.torque = flatten(p.torque);
-  a.radius = p.radius;
-  a.mass = p.mass;
-  a.inertia = p.inertia;
-  a.level = p.level;
-  a.flags = p.flags;
-  a.offsets = to_host(c.list.offsets);
-  a.neighbors = to_host(c.list.neighbors);
-  a.history = to_host_rows(c.tangential_history);
-  a.reference_position = to_host_rows(c.rebuild.position);
-  a.rank_counts = c.rank_counts;
-  a.rank_levels = c.rank_levels;
-  a.record_carrier = c.record_carrier;
-  a.record_partner = c.record_partner;
-  a.record_value = c.record_value;
-  a.local_sizes = c.local_sizes;
-  a.local_ints = c.local_ints;
-  a.local_reals = c.local_reals;
+namespace {
 
+template <class T>
+hid_t native_type();
+template <>
+hid_t native_type<double>() { return H5T_NATIVE_DOUBLE; }
+template <>
+hid_t native_type<std::int64_t>() { return H5T_NATIVE_INT64; }
+template <>
+hid_t native_type<std::int32_t>() { return H5T_NATIVE_INT32; }
+
+//! Dataset `name` of `rows` × `columns` values of T, filled block by block by
+//! fill(first_row, row_count, out) into a buffer of at most block_rows rows: the memory a
+//! checkpoint adds is one block, not a copy of the state. With `f` null the blocks are only
+//! hashed into `sum` (the checksum pass), with `sum` null only written.
+std::int64_t block_rows = 1 << 15;
+template <class T, class Fill>
+void stream_rows(const h5::File* f, hid_t group, const char* name, std::int64_t rows, int columns, Checksum* sum,
+                 Fill fill) {
+  std::optional<h5::RowSink> sink;
+  if (f) sink.emplace(*f, group, name, rows, columns, native_type<T>());
+  std::vector<T> buffer(static_cast<std::size_t>(std::min(rows, block_rows) * columns));
+  for (std::int64_t first = 0; first < rows; first += block_rows) {
+    const std::int64_t count = std::min(block_rows, rows - first);
+    fill(first, count, buffer.data());
+    if (sum) sum->add(buffer.data(), static_cast<std::size_t>(count * columns));
+    if (sink) sink->write(first, count, buffer.data());
+  }
+}
+//! The first `rows` rows of a View (3 columns when rank 2), through a host mirror (the View itself
+//! on a host build: no copy).
+template <class T, class View>
+void stream_view(const h5::File* f, hid_t group, const char* name, const View& view, std::int64_t rows,
+                 Checksum* sum) {
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
+  if constexpr (View::rank == 1) {
+    stream_rows<T>(f, group, name, rows, 1, sum, [&](std::int64_t first, std::int64_t count, T* out) {
+      for (std::int64_t k = 0; k < count; ++k) out[k] = static_cast<T>(host(first + k));
+    });
+  } else {
+    stream_rows<T>(f, group, name, rows, 3, sum, [&](std::int64_t first, std::int64_t count, T* out) {
+      for (std::int64_t k = 0; k < count; ++k)
+        for (int d = 0; d < 3; ++d) out[3 * k + d] = host(first + k, d);
+    });
+  }
+}
+template <class T>
+void stream_vector(const h5::File* f, hid_t group, const char* name, const std::vector<T>& v, int columns,
+                   Checksum* sum) {
+  if (!f) {  // contiguous already: hashed in place
+    sum->add(v);
+    return;
+  }
+  stream_rows<T>(f, group, name, static_cast<std::int64_t>(v.size()) / columns, columns, sum,
+                 [&](std::int64_t first, std::int64_t count, T* out) {
+                   std::copy(v.begin() + first * columns, v.begin() + (first + count) * columns, out);
+                 });
+}
+template <class T>
+void release(std::vector<T>& v) {
+  std::vector<T>().swap(v);
+}
+
+//! The groups of a checkpoint file (null handles in the checksum pass).
+struct Groups {
+  hid_t particles = -1, records = -1, neighbor = -1, rebuild = -1, rank_local = -1;
+};
+
+//! Every array of the checkpoint in the order the content checksum visits them
+//! (HostArrays::checksum), hashed (f null) or written (then `drop`: the records and rank runs
+//! are written first and freed as soon as they are in the file, so that they and the finished
+//! file image are not in memory together).
+void stream_arrays(const h5::File* f, const Groups& g, Checkpoint& c, bool drop, Checksum* sum) {
+  const Particles& p = c.state.particles;
+  const std::int64_t n = p.size();
+  const auto extent = [](const auto& view) { return static_cast<std::int64_t>(view.extent(0)); };
+  // Written (f), a vector is freed at once when `drop` (hashing leaves it).
+  const auto vector = [&](hid_t group, const char* name, auto& v, int columns, bool freed) {
+    stream_vector(f, group, name, v, columns, sum);
+    if (f && drop && freed) release(v);
+  };
+  const auto records = [&] {
+    vector(g.records, "carrier", c.record_carrier, 1, true);
+    vector(g.records, "partner", c.record_partner, 1, true);
+    vector(g.records, "value", c.record_value, 3, true);
+  };
+  const auto rank_runs = [&] {
+    vector(g.rank_local, "sizes", c.local_sizes, 1, false);
+    vector(g.rank_local, "ints", c.local_ints, 1, true);
+    vector(g.rank_local, "reals", c.local_reals, 1, true);
+  };
+  if (f) {  // writing: the host vectors first
+    records();
+    rank_runs();
+  }
+  stream_view<std::int64_t>(f, g.particles, "id", p.id, n, sum);
+  stream_view<double>(f, g.particles, "position", p.position, n, sum);
+  stream_view<double>(f, g.particles, "velocity", p.velocity, n, sum);
+  stream_view<double>(f, g.particles, "angular_velocity", p.angular_velocity, n, sum);
+  stream_view<double>(f, g.particles, "force", p.force, n, sum);
+  stream_view<double>(f, g.particles, "torque", p.torque, n, sum);
+  stream_view<double>(f, g.particles, "radius", p.radius, n, sum);
+  stream_view<double>(f, g.particles, "mass", p.mass, n, sum);
+  stream_view<double>(f, g.particles, "inertia", p.inertia, n, sum);
+  stream_view<std::int32_t>(f, g.particles, "level", p.level, n, sum);
+  stream_view<std::int32_t>(f, g.particles, "flags", p.flags, n, sum);
+  stream_view<std::int32_t>(f, g.neighbor, "offsets", c.list.offsets, extent(c.list.offsets), sum);
+  stream_view<std::int32_t>(f, g.neighbor, "neighbors", c.list.neighbors, extent(c.list.neighbors), sum);
+  stream_view<double>(f, g.neighbor, "tangential_history", c.tangential_history, extent(c.tangential_history), sum);
+  stream_view<double>(f, g.rebuild, "reference_position", c.rebuild.position, extent(c.rebuild.position), sum);
+  stream_vector(f, g.particles, "rank_counts", c.rank_counts, 1, sum);
+  stream_vector(f, g.neighbor, "rank_levels", c.rank_levels, 1, sum);
+  if (!f) {  // hashing: in the checksum's order
+    records();
+    rank_runs();
+  }
+}
+
+void write_checkpoint(const std::string& path, Checkpoint& c, bool drop);
+
+}  // namespace
+
+void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
+  Checkpoint copy = c;  // Views shared; the host vectors are copied (the caller keeps its own)
+  write_checkpoint(path, copy, false);
+}
+
+void write_checkpoint_file(const std::string& path, Checkpoint&& c) { write_checkpoint(path, c, true); }
+
+std::int64_t set_checkpoint_block_rows(std::int64_t rows) {
+  if (rows < 1) throw std::invalid_argument("set_checkpoint_block_rows: at least one row");
+  const std::int64_t before = block_rows;
+  block_rows = rows;
+  return before;
+}
+
+namespace {
+
+void write_checkpoint(const std::string& path, Checkpoint& c, bool drop) {
+  const std::int64_t n = c.state.particles.size();
+  Checksum sum;
+  stream_arrays(nullptr, Groups{}, c, false, &sum);  // the checksum pass: reads, allocates one block
   const std::string temporary = h5::temporary_name(path, MPI_COMM_NULL);
   try {
     h5::File f = h5::File::create(temporary, MPI_COMM_NULL, path);
-    const h5::RowBlock particles{0, static_cast<std::int64_t>(p.size()), static_cast<std::int64_t>(p.size())};
+    const hid_t root = f.id();
     const auto block = [](std::size_t rows) {
       return h5::RowBlock{0, static_cast<std::int64_t>(rows), static_cast<std::int64_t>(rows)};
     };
-    const hid_t root = f.id();
+    {  // every handle of the file closed before f.close()
+    const h5::Handle particles = f.create_group("particles"), records = f.create_group("records"),
+                     neighbor = f.create_group("neighbor"), rebuild = f.create_group("rebuild"),
+                     rank_local = f.create_group("rank_local");
+    stream_arrays(&f, Groups{particles, records, neighbor, rebuild, rank_local}, c, drop, nullptr);
+
     h5::write_attribute(f, root, "format_version", kCheckpointFormatVersion);
     h5::write_attribute(f, root, "ranks", static_cast<std::int64_t>(c.ranks));
     h5::write_attribute(f, root, "grid", std::array<double, 3>{{static_cast<double>(c.grid[0]),
                                                                 static_cast<double>(c.grid[1]),
                                                                 static_cast<double>(c.grid[2])}});
-    h5::write_attribute(f, root, "particles", particles.total);
+    h5::write_attribute(f, root, "particles", n);
     h5::write_attribute(f, root, "step", static_cast<std::int64_t>(c.state.step));
     h5::write_attribute(f, root, "time", c.state.time);
     h5::write_attribute(f, root, "timestep", c.state.timestep);
@@ -267,57 +389,18 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
     h5::write_attribute(f, root, "box_lo", array3(c.state.box.lo));
     h5::write_attribute(f, root, "box_length", array3(c.state.box.length));
     h5::write_attribute(f, root, "strain_rate", array3(c.state.box.strain_rate));
-    h5::write_attribute(f, root, "content_checksum", a.checksum());
-    {
-      const h5::Handle g = f.create_group("particles");
-      h5::write_rows(f, g, "id", particles, 1, a.id.data());
-      h5::write_rows(f, g, "position", particles, 3, a.position.data());
-      h5::write_rows(f, g, "velocity", particles, 3, a.velocity.data());
-      h5::write_rows(f, g, "angular_velocity", particles, 3, a.angular_velocity.data());
-      h5::write_rows(f, g, "force", particles, 3, a.force.data());
-      h5::write_rows(f, g, "torque", particles, 3, a.torque.data());
-      h5::write_rows(f, g, "radius", particles, 1, a.radius.data());
-      h5::write_rows(f, g, "mass", particles, 1, a.mass.data());
-      h5::write_rows(f, g, "inertia", particles, 1, a.inertia.data());
-      h5::write_rows(f, g, "level", particles, 1, a.level.data());
-      h5::write_rows(f, g, "flags", particles, 1, a.flags.data());
-      h5::write_rows(f, g, "rank_counts", block(a.rank_counts.size()), 1, a.rank_counts.data());
-    }
-    {
-      const h5::Handle g = f.create_group("records");
-      h5::write_rows(f, g, "carrier", block(a.record_carrier.size()), 1, a.record_carrier.data());
-      h5::write_rows(f, g, "partner", block(a.record_partner.size()), 1, a.record_partner.data());
-      h5::write_rows(f, g, "value", block(a.record_value.size() / 3), 3, a.record_value.data());
-    }
-    {
-      const h5::Handle g = f.create_group("neighbor");
-      h5::write_attribute(f, g, "method", c.neighbor_method);
-      h5::write_attribute(f, g, "levels", static_cast<std::int64_t>(c.neighbor_levels));
-      h5::write_attribute(f, g, "skin", c.skin);
-      h5::write_attribute(f, g, "cutoff_skin", c.list.cutoff_skin);
-      h5::write_attribute(f, g, "rows", static_cast<std::int64_t>(c.list.count));
-      h5::write_rows(f, g, "offsets", block(a.offsets.size()), 1, a.offsets.data());
-      h5::write_rows(f, g, "neighbors", block(a.neighbors.size()), 1, a.neighbors.data());
-      h5::write_rows(f, g, "tangential_history", block(a.history.size() / 3), 3, a.history.data());
-      h5::write_rows(f, g, "rank_levels", block(a.rank_levels.size()), 1, a.rank_levels.data());
-    }
-    {
-      const h5::Handle g = f.create_group("rebuild");
-      h5::write_attribute(f, g, "box_lo", array3(c.rebuild.box.lo));
-      h5::write_attribute(f, g, "box_length", array3(c.rebuild.box.length));
-      h5::write_attribute(f, g, "strain_rate", array3(c.rebuild.box.strain_rate));
-      h5::write_attribute(f, g, "skin", c.rebuild.skin);
-      h5::write_attribute(f, g, "max_cutoff", c.rebuild.max_cutoff);
-      h5::write_attribute(f, g, "builds", static_cast<std::int64_t>(c.rebuild.builds));
-      h5::write_rows(f, g, "reference_position", block(a.reference_position.size() / 3), 3,
-                     a.reference_position.data());
-    }
-    {
-      const h5::Handle g = f.create_group("rank_local");
-      h5::write_rows(f, g, "sizes", block(a.local_sizes.size()), 1, a.local_sizes.data());
-      h5::write_rows(f, g, "ints", block(a.local_ints.size()), 1, a.local_ints.data());
-      h5::write_rows(f, g, "reals", block(a.local_reals.size()), 1, a.local_reals.data());
-    }
+    h5::write_attribute(f, root, "content_checksum", sum.value());
+    h5::write_attribute(f, neighbor, "method", c.neighbor_method);
+    h5::write_attribute(f, neighbor, "levels", static_cast<std::int64_t>(c.neighbor_levels));
+    h5::write_attribute(f, neighbor, "skin", c.skin);
+    h5::write_attribute(f, neighbor, "cutoff_skin", c.list.cutoff_skin);
+    h5::write_attribute(f, neighbor, "rows", static_cast<std::int64_t>(c.list.count));
+    h5::write_attribute(f, rebuild, "box_lo", array3(c.rebuild.box.lo));
+    h5::write_attribute(f, rebuild, "box_length", array3(c.rebuild.box.length));
+    h5::write_attribute(f, rebuild, "strain_rate", array3(c.rebuild.box.strain_rate));
+    h5::write_attribute(f, rebuild, "skin", c.rebuild.skin);
+    h5::write_attribute(f, rebuild, "max_cutoff", c.rebuild.max_cutoff);
+    h5::write_attribute(f, rebuild, "builds", static_cast<std::int64_t>(c.rebuild.builds));
     {
       const h5::Handle g = f.create_group("extras");
       std::vector<std::string> number_keys, string_keys, string_values;
@@ -335,6 +418,7 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
       h5::write_strings(f, g, "string_keys", string_keys);
       h5::write_strings(f, g, "string_values", string_values);
     }
+    }
     f.close();
     h5::publish(temporary, path, MPI_COMM_NULL);
   } catch (...) {
@@ -342,6 +426,8 @@ void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
     throw;
   }
 }
+
+}  // namespace
 
 Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_particles) {
   const auto fail = [&path](const std::string& what) -> void {
@@ -361,7 +447,6 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
 
     Checkpoint c;
     HostArrays a;
-    HostParticles p;
     {
       const h5::Handle g = f.open_group("particles");
       a.id = h5::read_int64s(f, g, "id", 1);
@@ -460,19 +545,22 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     if (h5::read_int_attribute(f, root, "content_checksum") != a.checksum())
       fail("content checksum mismatch: the data are damaged");
 
-    p.resize(static_cast<std::size_t>(n));
-    p.id = a.id;
-    p.position = unflatten(a.position);
-    p.velocity = unflatten(a.velocity);
-    p.angular_velocity = unflatten(a.angular_velocity);
-    p.force = unflatten(a.force);
-    p.torque = unflatten(a.torque);
-    p.radius = a.radius;
-    p.mass = a.mass;
-    p.inertia = a.inertia;
-    p.level = a.level;
-    p.flags = a.flags;
-    c.state.particles.copy_from_host(p);
+    // Each array moves on as soon as it is converted: a restart's memory peak is this load.
+    {
+      HostParticles p;
+      p.id = std::move(a.id);
+      for (auto [from, to] : {std::pair{&a.position, &p.position}, {&a.velocity, &p.velocity},
+                              {&a.angular_velocity, &p.angular_velocity}, {&a.force, &p.force}, {&a.torque, &p.torque}}) {
+        *to = unflatten(*from);
+        release(*from);
+      }
+      p.radius = std::move(a.radius);
+      p.mass = std::move(a.mass);
+      p.inertia = std::move(a.inertia);
+      p.level = std::move(a.level);
+      p.flags = std::move(a.flags);
+      c.state.particles.copy_from_host(p);
+    }
     c.state.box.lo = vec3(h5::read_vec3_attribute(f, root, "box_lo"));
     c.state.box.length = vec3(h5::read_vec3_attribute(f, root, "box_length"));
     c.state.box.strain_rate = vec3(h5::read_vec3_attribute(f, root, "strain_rate"));
@@ -481,17 +569,21 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     c.state.timestep = h5::read_double_attribute(f, root, "timestep");
     c.friction = h5::read_double_attribute(f, root, "friction");
     c.list.offsets = to_device(a.offsets, "neighbor::offsets");
+    release(a.offsets);
     c.list.neighbors = to_device(a.neighbors, "neighbor::neighbors");
+    release(a.neighbors);
     c.tangential_history = to_device_rows<physics::SlotVectorView>(a.history, "tangential_history");
+    release(a.history);
     c.rebuild.position = to_device_rows(a.reference_position, "neighbor::reference_position");
-    c.rank_counts = a.rank_counts;
-    c.rank_levels = a.rank_levels;
-    c.record_carrier = a.record_carrier;
-    c.record_partner = a.record_partner;
-    c.record_value = a.record_value;
-    c.local_sizes = a.local_sizes;
-    c.local_ints = a.local_ints;
-    c.local_reals = a.local_reals;
+    release(a.reference_position);
+    c.rank_counts = std::move(a.rank_counts);
+    c.rank_levels = std::move(a.rank_levels);
+    c.record_carrier = std::move(a.record_carrier);
+    c.record_partner = std::move(a.record_partner);
+    c.record_value = std::move(a.record_value);
+    c.local_sizes = std::move(a.local_sizes);
+    c.local_ints = std::move(a.local_ints);
+    c.local_reals = std::move(a.local_reals);
     return c;
   } catch (const std::runtime_error& e) {
     const std::string what = e.what();

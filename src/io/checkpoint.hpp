@@ -83,6 +83,20 @@ struct Checkpoint {
   //! rank reads it, or each rank of the writer's decomposition reads its own); otherwise the
   //! lists are rebuilt from the records.
   bool has_list() const { return list.count > 0; }
+  //! Drops the arrays (particles, list, history, records, rank runs) once the run holds what it
+  //! needs of them; the scalars (step, box, extras, settings) stay for the stages' set-up.
+  void release_arrays() {
+    state.particles = Particles();
+    list = neighbor::NeighborList();
+    tangential_history = physics::SlotVectorView();
+    rebuild.position = VectorView();
+    std::vector<GlobalId>().swap(record_carrier);
+    std::vector<GlobalId>().swap(record_partner);
+    std::vector<double>().swap(record_value);
+    std::vector<std::int64_t>().swap(local_ints);
+    std::vector<double>().swap(local_reals);
+    std::vector<std::vector<int>>().swap(ghost_send_lists);
+  }
 };
 
 //! The checkpoint of a running simulation (Views shared, not copied).
@@ -106,6 +120,12 @@ void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const dou
 //! Writes `checkpoint` to `path` atomically (temporary file, fsync, rename). Throws
 //! std::runtime_error naming the file on failure; an earlier file at `path` is then intact.
 void write_checkpoint_file(const std::string& path, const Checkpoint& checkpoint);
+//! The same, freeing the checkpoint's host vectors (records, rank runs) as soon as they are in the
+//! file: a caller done with them saves their size at the write's memory peak.
+void write_checkpoint_file(const std::string& path, Checkpoint&& checkpoint);
+//! Rows per block of the streaming writer (default 32768); returns the previous value. For tests:
+//! small blocks make every array cross block boundaries.
+std::int64_t set_checkpoint_block_rows(std::int64_t rows);
 
 //! Reads and validates a checkpoint. Throws std::runtime_error naming the file and the problem:
 //! missing, not a readable HDF5 file (truncated, corrupt), another format version, a dataset or

@@ -1,5 +1,9 @@
 #include "io/checkpoint_writer.hpp"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -60,6 +64,13 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
                                     const CheckpointExtras& extras) {
   const std::string name = file_name(state.step);
   const std::string path = directory_ + "/" + name;
+#if defined(__GLIBC__)
+  // The checkpoint is a run's memory peak (the file is built in memory): the free holes that
+  // rebuilds leave in the heap (glibc keeps arrays below 32 MiB there and reuses the holes at the
+  // next rebuild) go back to the system first, or they would stay resident under the file:
+  // ~100 bytes a particle of a 1e6-particle run's peak (perf/RESULTS.md, "Memory").
+  malloc_trim(0);
+#endif
   const int ranks = ranks_of(comm_);
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);
@@ -96,15 +107,16 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
     c.local_sizes = gather_vector(local_sizes, MPI_INT64_T, comm_);
     c.local_ints = gather_vector(local_ints, MPI_INT64_T, comm_);
     c.local_reals = gather_vector(local_reals, MPI_DOUBLE, comm_);
-    const HostParticles all = comm::gather_particles(state.particles, comm_, false);
+    HostParticles all = comm::gather_particles(state.particles, comm_, false);
     int failed = 0;  // 1: an error, 2: a WriteError (the OS refused the write)
     std::string why;
     if (rank == 0) {
       try {
         c.state.particles.copy_from_host(all);
+        all = HostParticles{};  // one copy of the gathered particles while the file is written
         c.list.offsets = IndexView("neighbor::offsets", 1);
         c.list.neighbors = IndexView("neighbor::neighbors", 0);
-        write_checkpoint_file(path, c);
+        write_checkpoint_file(path, std::move(c));  // c is not used after the write
       } catch (const WriteError& e) {
         failed = 2;
         why = e.what();

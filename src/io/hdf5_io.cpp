@@ -8,6 +8,8 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
@@ -75,6 +77,52 @@ namespace {
 bool parallel_file_abandoned = false;
 }
 
+
+//! The core driver's buffer of an in-memory file. HDF5 copies the access property list (and with
+//! it `udata`, through udata_copy): every copy points at this one record, which the File owns.
+struct File::Image {
+  void* data = nullptr;
+  std::size_t size = 0;
+};
+
+namespace {
+void* image_malloc(std::size_t size, H5FD_file_image_op_t, void* udata) {
+  auto* image = static_cast<File::Image*>(udata);
+  void* p = std::malloc(size > 0 ? size : 1);
+  if (p) {
+    image->data = p;
+    image->size = size;
+  }
+  return p;
+}
+void* image_memcpy(void* dest, const void* src, std::size_t size, H5FD_file_image_op_t, void*) {
+  return std::memcpy(dest, src, size);
+}
+void* image_realloc(void* ptr, std::size_t size, H5FD_file_image_op_t, void* udata) {
+  auto* image = static_cast<File::Image*>(udata);
+  void* p = std::realloc(ptr, size > 0 ? size : 1);
+  if (p) {
+    image->data = p;
+    image->size = size;
+  }
+  return p;
+}
+herr_t image_free(void* ptr, H5FD_file_image_op_t, void* udata) {
+  auto* image = static_cast<File::Image*>(udata);
+  if (ptr && ptr == image->data) {
+    image->data = nullptr;
+    image->size = 0;
+  }
+  std::free(ptr);
+  return 0;
+}
+void* image_udata_copy(void* udata) { return udata; }
+herr_t image_udata_free(void*) { return 0; }
+}  // namespace
+
+File::File() = default;
+File::File(File&&) noexcept = default;
+File& File::operator=(File&&) noexcept = default;
 
 File::~File() {
   if (parallel_ && failed_) {
@@ -144,6 +192,10 @@ File File::create(const std::string& path, MPI_Comm comm, const std::string& sho
   if (ranks == 1) {
     // In memory, grown 1 MiB at a time, never written by HDF5 (close() writes the image).
     if (H5Pset_fapl_core(access, 1 << 20, 0) < 0) f.fail("cannot set up an in-memory file");
+    f.image_ = std::make_unique<Image>();
+    H5FD_file_image_callbacks_t callbacks{image_malloc, image_memcpy,     image_realloc,   image_free,
+                                          image_udata_copy, image_udata_free, f.image_.get()};
+    if (H5Pset_file_image_callbacks(access, &callbacks) < 0) f.fail("cannot set up an in-memory file");
     f.in_memory_ = true;
   } else {
 #ifdef H5_HAVE_PARALLEL
@@ -192,13 +244,18 @@ void File::close() {
   check(H5Fflush(file_, H5F_SCOPE_GLOBAL) >= 0, "flush failed");
   transfer_ = Handle();
   if (in_memory_) {
-    // The whole file as bytes, then closed in memory (cannot fail on the disk), then written.
+    // The whole file is the driver's buffer once flushed: written from there (HDF5 never meets
+    // the disk), then the file is closed in memory, which frees the buffer.
     const ssize_t size = H5Fget_file_image(file_, nullptr, 0);
-    if (size < 0) fail("cannot take the file image");
-    std::vector<char> image(static_cast<std::size_t>(size));
-    if (H5Fget_file_image(file_, image.data(), image.size()) != size) fail("cannot take the file image");
+    if (size < 0 || !image_ || (size > 0 && (!image_->data || image_->size < static_cast<std::size_t>(size))))
+      fail("cannot take the file image");
+    try {
+      write_whole_file(path_, image_->data, static_cast<std::size_t>(size), shown_);
+    } catch (...) {
+      H5Fclose(file_.release());
+      throw;
+    }
     if (H5Fclose(file_.release()) < 0) fail("close failed");
-    write_whole_file(path_, image.data(), image.size(), shown_);
     return;
   }
   // Closing writes the last metadata: its failure is a failed write.
@@ -281,6 +338,33 @@ void write_rows_raw(const File& f, hid_t group, const std::string& name, const R
   f.check(H5Dwrite(d, type, memory_space, file_space, f.transfer(), data) >= 0,
           "cannot write dataset '" + name + "'");
 }
+
+}  // namespace
+
+RowSink::RowSink(const File& f, hid_t group, const std::string& name, std::int64_t total, int columns, hid_t type)
+    : file_(&f), name_(name), total_(total), columns_(columns), type_(type) {
+  if (f.parallel()) throw std::logic_error("RowSink: serial files only");
+  const hsize_t dims[2] = {static_cast<hsize_t>(total), static_cast<hsize_t>(columns)};
+  Handle space(H5Screate_simple(columns == 1 ? 1 : 2, dims, nullptr));
+  dataset_ = Handle(H5Dcreate2(group, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  f.check(dataset_.get() >= 0, "cannot create dataset '" + name + "'");
+}
+
+void RowSink::write(std::int64_t offset, std::int64_t count, const void* data) {
+  if (count <= 0) return;
+  if (offset < 0 || offset + count > total_) throw std::logic_error("RowSink: rows outside dataset '" + name_ + "'");
+  const int rank = columns_ == 1 ? 1 : 2;
+  const hsize_t dims[2] = {static_cast<hsize_t>(total_), static_cast<hsize_t>(columns_)};
+  const hsize_t start[2] = {static_cast<hsize_t>(offset), 0};
+  const hsize_t rows[2] = {static_cast<hsize_t>(count), static_cast<hsize_t>(columns_)};
+  Handle file_space(H5Screate_simple(rank, dims, nullptr));
+  Handle memory_space(H5Screate_simple(rank, rows, nullptr));
+  H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start, nullptr, rows, nullptr);
+  file_->check(H5Dwrite(dataset_, type_, memory_space, file_space, H5P_DEFAULT, data) >= 0,
+               "cannot write dataset '" + name_ + "'");
+}
+
+namespace {
 
 Handle open_dataset(const File& f, hid_t group, const std::string& name, int columns, hsize_t& rows) {
   QuietErrors quiet;

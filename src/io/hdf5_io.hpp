@@ -7,7 +7,9 @@
 //! core driver, no backing store) and written out by close() with plain POSIX calls: HDF5 never
 //! meets a failing write, so a full disk is a WriteError naming the file and the OS reason, never
 //! a half-closed HDF5 file (HDF5 1.10 crashes closing one at exit). The price: the file's size
-//! in memory while it is written. HDF5's own error printing is off (errors become exceptions).
+//! in memory while it is written, once (the driver's buffer is polydem's, through HDF5's file
+//! image callbacks, and close() writes it as it is: no second copy). HDF5's own error printing
+//! is off (errors become exceptions).
 //!
 //! Included by .cpp files only: hdf5.h never reaches code that nvcc compiles for the device.
 #include <hdf5.h>
@@ -15,6 +17,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -97,9 +100,13 @@ class File {
   //! all throw together when not. Serial files: fail(what) when !ok.
   void check(bool ok, const std::string& what) const;
 
-  File() = default;
-  File(File&&) = default;
-  File& operator=(File&&) = default;
+  //! The core driver's memory (in-memory files): allocated and grown through HDF5's file image
+  //! callbacks, so that close() writes the bytes HDF5 holds instead of a copy of them.
+  struct Image;
+
+  File();
+  File(File&&) noexcept;
+  File& operator=(File&&) noexcept;
   //! A parallel file whose write failed is not closed (H5Fclose is collective and would write
   //! again); the run ends (MPI_Abort) after such an error anyway.
   ~File();
@@ -110,6 +117,7 @@ class File {
   MPI_Comm comm_ = MPI_COMM_NULL;
   bool parallel_ = false, in_memory_ = false;
   mutable bool failed_ = false;
+  std::unique_ptr<Image> image_;
 };
 
 // Attributes on a file or group (collective when parallel: every rank passes the same value).
@@ -139,6 +147,23 @@ void write_rows(const File& f, hid_t group, const std::string& name, const RowBl
                 const std::int64_t* data);
 void write_rows(const File& f, hid_t group, const std::string& name, const RowBlock& block, int columns,
                 const std::int32_t* data);
+//! A dataset of `total` × `columns` elements written block by block (serial files only): what
+//! lets a writer stream a large array from its Views through a small buffer.
+class RowSink {
+ public:
+  RowSink(const File& f, hid_t group, const std::string& name, std::int64_t total, int columns, hid_t type);
+  //! Rows [offset, offset + count), row-major.
+  void write(std::int64_t offset, std::int64_t count, const void* data);
+
+ private:
+  const File* file_;
+  std::string name_;
+  Handle dataset_;
+  std::int64_t total_;
+  int columns_;
+  hid_t type_;
+};
+
 //! Variable-length strings, one per row (serial files only).
 void write_strings(const File& f, hid_t group, const std::string& name, const std::vector<std::string>& values);
 

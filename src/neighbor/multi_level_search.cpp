@@ -139,6 +139,11 @@ Kokkos::View<int*, MemSpace> MultiLevelSearch::locality_order(const Particles& p
   return order;
 }
 
+void MultiLevelSearch::release_scratch() {
+  bins_ = CellBins();
+  row_cache_ = Kokkos::View<int**, MemSpace>();
+}
+
 void MultiLevelSearch::build(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list) {
   Kokkos::fence();
   const auto start = std::chrono::steady_clock::now();

@@ -23,6 +23,7 @@ class MultiLevelSearch final : public NeighborSearch {
   void build(const Particles& particles, const PeriodicBox& box, double skin, NeighborList& list) override;
   const NeighborStats& stats() const override { return stats_; }
   void print_levels(std::ostream& out) const override;
+  void release_scratch() override;
 
   //! Rows of the level table of the last build.
   std::vector<LevelSummary> level_summaries() const;

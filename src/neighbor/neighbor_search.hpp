@@ -52,6 +52,11 @@ class NeighborSearch {
 
   virtual const NeighborStats& stats() const = 0;
 
+  //! Frees what only a build uses (cell bins, the row cache) until the next build, which
+  //! allocates it again: a run holds ~100 bytes a particle less between builds. Benchmarks that
+  //! time builds back to back keep it.
+  virtual void release_scratch() {}
+
   //! Levels chosen, their particle counts and cell sizes (after a build).
   virtual void print_levels(std::ostream& out) const = 0;
 };

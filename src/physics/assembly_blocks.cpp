@@ -8,29 +8,26 @@ namespace polydem::physics {
 namespace {
 
 //! The blocks assembly's partner: the share goes to j's sum at once when this block holds j's
-//! first slot as a partner (then no earlier block adds to j), else it is stored per slot and the
-//! slot listed, for ContactForces::compute_blocks to add after every block, in slot order.
+//! first slot as a partner (then no earlier block adds to j), else the slot's force stays in
+//! slot_force and the slot and its torque on j go to the block's list, for
+//! ContactForces::compute_blocks to add after every block, in slot order. The list is the
+//! block's own vector (one thread runs a block), a few per cent of its slots: no per-slot array.
 struct BlockPartner {
   detail::Untracked<double* [6]> sums;
-  detail::Untracked<const int*> first_partner_slot;
-  detail::UntrackedSlots slot_force, torque_on_j;
-  detail::Untracked<int*> listed;  //!< this block's list: listed(block_first_slot + k), k < *count
-  int block_first_slot;
-  int* count;
+  detail::Untracked<const unsigned char*> direct;  //!< per slot: its block holds j's first slot
+  detail::UntrackedSlots slot_force;
+  std::vector<ListedShare>* listed;
   void release(int, int) const {}  // a slot out of contact adds nothing
   void operator()(int s, int j, const ContactLanes& l, int t) const {
-    if (first_partner_slot(j) >= block_first_slot) {
+    if (direct(s)) {
       for (int d = 0; d < 3; ++d) {
         sums(j, d) = sums(j, d) - l.force_on_i[d][t];
         sums(j, 3 + d) = sums(j, 3 + d) + l.torque_on_j[d][t];
       }
       return;
     }
-    for (int d = 0; d < 3; ++d) {
-      slot_force(s, d) = l.force_on_i[d][t];
-      torque_on_j(s, d) = l.torque_on_j[d][t];
-    }
-    listed(block_first_slot + (*count)++) = s;
+    for (int d = 0; d < 3; ++d) slot_force(s, d) = l.force_on_i[d][t];
+    listed->push_back(ListedShare{s, {l.torque_on_j[0][t], l.torque_on_j[1][t], l.torque_on_j[2][t]}});
   }
 };
 
@@ -49,23 +46,36 @@ void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double 
   // Two blocks per thread, taken dynamically: a thread the host stalls holds up less of the pass.
   const int blocks =
       rows == 0 ? 0 : block_count_ > 0 ? block_count_ : 2 * Kokkos::DefaultHostExecutionSpace().concurrency();
-  // Kept between passes: nothing is allocated per step once the block count is set.
+  // Kept between passes: nothing is allocated per step once the lists have grown to their size.
   std::vector<int>& first_row = block_first_row_;
-  std::vector<int>& listed = block_listed_;
+  std::vector<std::vector<ListedShare>>& listed = block_listed_;
   first_row.assign(static_cast<std::size_t>(blocks) + 1, rows);
-  listed.assign(static_cast<std::size_t>(blocks), 0);
+  listed.resize(static_cast<std::size_t>(blocks));
+  for (auto& l : listed) l.clear();
   for (int b = 0; b < blocks; ++b) {  // the first row whose slots start at or after b / blocks of them
     const long long target = static_cast<long long>(pairs) * b / blocks;
     first_row[static_cast<std::size_t>(b)] =
         static_cast<int>(std::lower_bound(offsets.data(), offsets.data() + rows, target) - offsets.data());
   }
+  // Which slots add to their partner at once is fixed by the list and the block boundaries:
+  // found once per list (a slot-ordered byte each pass reads as it goes), not per slot and step
+  // from j's first slot (a gather a core pays ~10 % of the pass for).
+  if (direct_share_.extent(0) != static_cast<std::size_t>(pairs) || direct_share_blocks_ != blocks) {
+    direct_share_ = Kokkos::View<unsigned char*, MemSpace>(Kokkos::ViewAllocateWithoutInitializing("direct_share"), pairs);
+    for (int b = 0; b < blocks; ++b) {
+      const int begin = offsets(first_row[static_cast<std::size_t>(b)]),
+                end = offsets(first_row[static_cast<std::size_t>(b) + 1]);
+      for (int s = begin; s < end; ++s)
+        direct_share_(s) = first_partner_slot_(list_.neighbors(s)) >= begin ? 1 : 0;
+    }
+    direct_share_blocks_ = blocks;
+  }
   const HertzMindlinParams params = params_;
   const detail::LaneViews views(p, list_, slot_row_, history_, slot_force_);
   const detail::Untracked<double* [6]> sums(partner);
-  const detail::Untracked<const int*> first_partner(first_partner_slot_);
-  const detail::UntrackedSlots slot_force(slot_force_), torque_on_j(slot_torque_j_);
-  const detail::Untracked<int*> listed_slots(listed_slots_);
-  int* const listed_count = listed.data();
+  const detail::Untracked<const unsigned char*> direct(direct_share_);
+  const detail::UntrackedSlots slot_force(slot_force_);
+  std::vector<ListedShare>* const block_lists = listed.data();
   const int* const block_row = first_row.data();
   Kokkos::parallel_for(
       "polydem::hertz_mindlin_blocks",
@@ -75,22 +85,20 @@ void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double 
         // share summed out of turn would change bits (and fail the assembly tests).
         const int b = blocks - 1 - k;
         ContactLanes lanes;  // 37 KB on this thread's stack
-        const BlockPartner share{sums,         first_partner, slot_force, torque_on_j, listed_slots,
-                                 offsets(block_row[b]), listed_count + b};
+        const BlockPartner share{sums, direct, slot_force, block_lists + b};
         detail::lane_pass(params, views, box, dt, advance_history, keep_slot_forces, block_row[b], block_row[b + 1], lanes,
                   share);
       });
   // The listed shares: block 0 lists none (it holds the first slot of every partner it meets).
   const auto neighbors = list_.neighbors;
   listed_shares_ = 0;
-  for (int b = 0; b < blocks; ++b) listed_shares_ += listed[static_cast<std::size_t>(b)];
+  for (int b = 0; b < blocks; ++b) listed_shares_ += static_cast<long long>(listed[static_cast<std::size_t>(b)].size());
   for (int b = 1; b < blocks; ++b)
-    for (int k = 0, begin = offsets(first_row[static_cast<std::size_t>(b)]); k < listed[static_cast<std::size_t>(b)];
-         ++k) {
-      const int s = listed_slots_(begin + k), j = neighbors(s);
+    for (const ListedShare& share : listed[static_cast<std::size_t>(b)]) {
+      const int s = share.slot, j = neighbors(s);
       for (int d = 0; d < 3; ++d) {
         partner(j, d) = partner(j, d) - slot_force_(s, d);
-        partner(j, 3 + d) = partner(j, 3 + d) + slot_torque_j_(s, d);
+        partner(j, 3 + d) = partner(j, 3 + d) + share.torque_on_j[d];
       }
     }
   slot_forces_kept_ = keep_slot_forces || !advance_history;

@@ -61,6 +61,13 @@ struct ContactRecords {
 //! Scratch of the host pass with one thread (lane_pass.hpp).
 struct ContactLanes;
 
+//! A share the blocks assembly adds after its blocks (its partner's first slot is in an earlier
+//! block): the slot, whose force stays in slot_force, and the torque on the partner j.
+struct ListedShare {
+  int slot;
+  double torque_on_j[3];
+};
+
 //! How the pass runs and how the partner's share of each pair reaches it (see above):
 //! gather: the device pass, one row per thread, then the transposed gather (every backend);
 //! lanes: host threads, blocks of rows through the vectorised lane pass, then the same gather;
@@ -139,6 +146,8 @@ class ContactForces {
   //! Holds `list` with `history` parallel to its slots and builds the transposed index. Public
   //! only because nvcc refuses extended device lambdas in private member functions.
   void install_list(const neighbor::NeighborList& list, const SlotVectorView& history);
+  //! The blocks assembly's index for the current list, made on its first use.
+  void ensure_blocks_index();
   //! Adds each slot's partner share (−slot force, slot torque on j) to its partner j through the
   //! transposed index, in slot order. Public for the same reason.
   void gather_partner_shares(Particles& particles);
@@ -169,8 +178,11 @@ class ContactForces {
   Kokkos::View<int*, MemSpace> slot_row_;                          //!< the row i of each slot
   //! Blocks assembly: each particle's first slot as a partner j (INT_MAX: none), and the listed
   //! slots of each block (block b's list starts at its first slot).
-  Kokkos::View<int*, MemSpace> first_partner_slot_, listed_slots_;
-  std::vector<int> block_first_row_, block_listed_;  //!< per block: first row, shares listed
+  Kokkos::View<int*, MemSpace> first_partner_slot_;
+  Kokkos::View<unsigned char*, MemSpace> direct_share_;  //!< blocks assembly: 1 where the share goes to j at once
+  int direct_share_blocks_ = 0;                          //!< the block count direct_share_ was made for
+  std::vector<int> block_first_row_;                    //!< per block: its first row
+  std::vector<std::vector<ListedShare>> block_listed_;  //!< per block: the shares it listed, in slot order
 };
 
 }  // namespace polydem::physics

@@ -48,6 +48,7 @@ void ContactModule::rebuild(SimulationState& state) {
   times_.comm += clock.lap();
   neighbor::NeighborList list;
   search_->build(particles, state.box, settings_.skin, list);
+  search_->release_scratch();
   forces_.adopt_list(list, particles, records);
   criterion_.record_build(particles, state.box, settings_.skin);
   times_.neighbor += clock.lap();
