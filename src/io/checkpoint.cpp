@@ -343,11 +343,6 @@ void write_checkpoint(const std::string& path, Checkpoint& c, bool drop);
 
 }  // namespace
 
-void write_checkpoint_file(const std::string& path, const Checkpoint& c) {
-  Checkpoint copy = c;  // Views shared; the host vectors are copied (the caller keeps its own)
-  write_checkpoint(path, copy, false);
-}
-
 void write_checkpoint_file(const std::string& path, Checkpoint&& c) { write_checkpoint(path, c, true); }
 
 std::int64_t set_checkpoint_block_rows(std::int64_t rows) {

@@ -119,9 +119,8 @@ void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const dou
 
 //! Writes `checkpoint` to `path` atomically (temporary file, fsync, rename). Throws
 //! std::runtime_error naming the file on failure; an earlier file at `path` is then intact.
-void write_checkpoint_file(const std::string& path, const Checkpoint& checkpoint);
-//! The same, freeing the checkpoint's host vectors (records, rank runs) as soon as they are in the
-//! file: a caller done with them saves their size at the write's memory peak.
+//! Consumes the checkpoint's host vectors (records, rank runs): each is freed as soon as it is in
+//! the file, so that they and the finished file image are not in memory together.
 void write_checkpoint_file(const std::string& path, Checkpoint&& checkpoint);
 //! Rows per block of the streaming writer (default 32768); returns the previous value. For tests:
 //! small blocks make every array cross block boundaries.

@@ -59,14 +59,15 @@ void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double 
   }
   // Which slots add to their partner at once is fixed by the list and the block boundaries:
   // found once per list (a slot-ordered byte each pass reads as it goes), not per slot and step
-  // from j's first slot (a gather a core pays ~10 % of the pass for).
+  // from j's first slot (a gather per slot and step).
   if (direct_share_.extent(0) != static_cast<std::size_t>(pairs) || direct_share_blocks_ != blocks) {
     direct_share_ = Kokkos::View<unsigned char*, MemSpace>(Kokkos::ViewAllocateWithoutInitializing("direct_share"), pairs);
     for (int b = 0; b < blocks; ++b) {
       const int begin = offsets(first_row[static_cast<std::size_t>(b)]),
                 end = offsets(first_row[static_cast<std::size_t>(b) + 1]);
       for (int s = begin; s < end; ++s)
-        direct_share_(s) = first_partner_slot_(list_.neighbors(s)) >= begin ? 1 : 0;
+        // j's first slot as a partner (the reverse index is in slot order; s is one of them)
+        direct_share_(s) = reverse_slots_(reverse_offsets_(list_.neighbors(s))) >= begin ? 1 : 0;
     }
     direct_share_blocks_ = blocks;
   }

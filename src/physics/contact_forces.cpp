@@ -128,8 +128,8 @@ void ContactForces::install_list(const neighbor::NeighborList& list, const SlotV
   history_ = history;
   list_ = list;
   slot_force_ = SlotVectorView("slot_force", pairs);
-  // Per-slot partner torques: only the blocks, lanes and gather assemblies store them; allocated
-  // by the first pass that does (24 bytes a slot, ~100 bytes a particle, that one thread never needs).
+  // Per-slot partner torques: only the lanes and gather assemblies store them; allocated by the
+  // first pass that does (24 bytes a slot, ~100 bytes a particle, that host threads never need).
   slot_torque_j_ = SlotVectorView();
 
   // Transposed index: for each particle, the slots in which it is the partner j, in slot order.
@@ -146,22 +146,9 @@ void ContactForces::install_list(const neighbor::NeighborList& list, const SlotV
         for (int s = offsets(i); s < offsets(i + 1); ++s) slot_row(s) = i;
       });
 
-  // The blocks assembly's index (first_partner_slot_, listed_slots_) is made by the first blocks
-  // pass over this list (ensure_blocks_index): one thread never needs it.
-  first_partner_slot_ = IndexView();
+  // The blocks assembly's per-slot choice (direct_share_) is made by its first pass over this
+  // list: one thread never needs it.
   direct_share_ = Kokkos::View<unsigned char*, MemSpace>();
-}
-
-void ContactForces::ensure_blocks_index() {
-  const int rows = list_.count;
-  if (first_partner_slot_.extent(0) == static_cast<std::size_t>(rows)) return;
-  // Where each particle is a partner first (the reverse index is in slot order).
-  first_partner_slot_ = IndexView(Kokkos::ViewAllocateWithoutInitializing("first_partner_slot"), rows);
-  const IndexView first = first_partner_slot_, reverse_offsets = reverse_offsets_, reverse_slots = reverse_slots_;
-  Kokkos::parallel_for(
-      "polydem::first_partner_slots", Kokkos::RangePolicy<ExecSpace>(0, rows), KOKKOS_LAMBDA(const int j) {
-        first(j) = reverse_offsets(j) < reverse_offsets(j + 1) ? reverse_slots(reverse_offsets(j)) : INT_MAX;
-      });
 }
 
 Assembly ContactForces::assembly_in_use() const {
@@ -179,7 +166,6 @@ void ContactForces::compute(Particles& p, const PeriodicBox& box, double dt, boo
     return;
   }
   if (assembly == Assembly::blocks) {
-    ensure_blocks_index();
     compute_blocks(p, box, dt, advance_history, keep_slot_forces);
     return;
   }

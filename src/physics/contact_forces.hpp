@@ -146,8 +146,6 @@ class ContactForces {
   //! Holds `list` with `history` parallel to its slots and builds the transposed index. Public
   //! only because nvcc refuses extended device lambdas in private member functions.
   void install_list(const neighbor::NeighborList& list, const SlotVectorView& history);
-  //! The blocks assembly's index for the current list, made on its first use.
-  void ensure_blocks_index();
   //! Adds each slot's partner share (−slot force, slot torque on j) to its partner j through the
   //! transposed index, in slot order. Public for the same reason.
   void gather_partner_shares(Particles& particles);
@@ -176,9 +174,6 @@ class ContactForces {
   std::shared_ptr<ContactLanes> lanes_;                //!< serial assembly: scratch (copies share it)
   Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
   Kokkos::View<int*, MemSpace> slot_row_;                          //!< the row i of each slot
-  //! Blocks assembly: each particle's first slot as a partner j (INT_MAX: none), and the listed
-  //! slots of each block (block b's list starts at its first slot).
-  Kokkos::View<int*, MemSpace> first_partner_slot_;
   Kokkos::View<unsigned char*, MemSpace> direct_share_;  //!< blocks assembly: 1 where the share goes to j at once
   int direct_share_blocks_ = 0;                          //!< the block count direct_share_ was made for
   std::vector<int> block_first_row_;                    //!< per block: its first row
