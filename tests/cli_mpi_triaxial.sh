@@ -71,5 +71,21 @@ grep -q "a command every 10 steps" whole2.log && { echo "the automatic interval 
   --set output.directory='"mid2"' --restart "$mid" > mid2.log 2>&1 || { tail -20 mid2.log; exit 1; }
 cmp -s <(tail -n +2 whole2/final.data) <(tail -n +2 mid2/final.data) || { echo "the shear from $mid differs"; exit 1; }
 echo "shear from the mid-stage checkpoint $mid on 2 ranks: bitwise"
+# I with d-bar: d-bar is measured on the stage's start once the lists exist. From the 1-rank
+# checkpoint on 2 ranks the lists come back from the pair records, so they must be rebuilt before
+# it is measured (it was measured on no lists: another rate on 2 ranks than on 1). And a stage
+# resumed in the middle keeps the d-bar of its start (it was measured again on the sheared state).
+for np in 1 2; do
+  "$mpiexec" -np $np --oversubscribe --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" \
+    --set stage.3.diameter=dbar --set output.directory="\"dbar$np\"" --set output.checkpoint=1500 \
+    --set output.keep_checkpoints=100 --restart "$ckpt" > dbar$np.log 2>&1 || { tail -20 dbar$np.log; exit 1; }
+done
+rate1=$(grep -o "I_dbar = .*" dbar1.log); rate2=$(grep -o "I_dbar = .*" dbar2.log)
+[ -n "$rate1" ] && [ "$rate1" = "$rate2" ] || { echo "d-bar on 1 rank: '$rate1', on 2 ranks: '$rate2'"; exit 1; }
+middle=$(ls dbar1/checkpoint_*.h5 | head -1)
+"$mpiexec" -np 1 --allow-run-as-root "$exe" "$src/inputs/demo.toml" "${common[@]}" --set stage.3.diameter=dbar \
+  --set output.directory='"dbar1mid"' --restart "$middle" > dbar1mid.log 2>&1 || { tail -20 dbar1mid.log; exit 1; }
+cmp -s <(tail -n +2 dbar1/final.data) <(tail -n +2 dbar1mid/final.data) || { echo "the d-bar shear resumed from $middle differs"; exit 1; }
+echo "I_dbar on 1 and 2 ranks from a 1-rank checkpoint: $rate1; resumed from $middle: bitwise"
 echo "shear from a 2-rank stage-end checkpoint on 2 ranks: bitwise"
 echo "cli_mpi_triaxial: OK"

@@ -86,7 +86,15 @@ before=$(state e)
   --restart e/checkpoint_0000000400.h5 > e2.log || fail "the restart of a complete run failed: $(cat e2.log)"
 grep -q "nothing left to run" e2.log && grep -q "is complete" e2.log || fail "no 'complete' message: $(cat e2.log)"
 [ "$(state e)" = "$before" ] || fail "the restart of a complete run touched e/"
+# --check says the same before the restart is tried, and touches nothing either.
+"$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' \
+  --restart e --check > e2c.log || fail "--check of a complete run failed: $(cat e2c.log)"
+grep -q "is complete: the restart would run no step and write nothing" e2c.log || fail "--check: $(cat e2c.log)"
+[ "$(state e)" = "$before" ] || fail "--check of a complete run touched e/"
 mv e/final.data e_final.data
+"$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' \
+  --restart e --check > e3c.log || fail "--check of a complete run without final.data failed: $(cat e3c.log)"
+grep -q "is complete: the restart would run no step, only final.data" e3c.log || fail "--check: $(cat e3c.log)"
 "$exe" "$quick" "${base[@]}" --set stage.1.steps=200 --set stage.2.steps=200 --set output.directory='"e"' \
   --restart e > e3.log || fail "the restart of a complete run without final.data failed: $(cat e3.log)"
 cmp -s e/final.data e_final.data || fail "final.data written again differs from the run's"

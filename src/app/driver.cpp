@@ -729,15 +729,26 @@ Loading add_loading(const RunConfig& config, const StageConfig& stage, const Siz
     settings.relaxation = stage.relaxation;
     settings.control_interval = stage.control_interval;
     settings.density = config.material.density;
-    // ε̇1 from the inertial number with the chosen diameter; d̄ is measured now, over the
-    // particles with at least 2 contacts.
-    const StrainReference now{simulation.state().box.length, simulation.state().box.volume()};
-    const Diagnostics start = measure(simulation.state(), *contacts, sizes, now, config.material.density, false);
-    const double d = stage.diameter == "dmax" ? sizes.d_max : stage.diameter == "d50" ? sizes.d50 : start.diameter_bar;
-    settings.axial_strain_rate = stage.inertial_number * std::sqrt(stage.pressure / config.material.density) / d;
-    std::printf("  triaxial (%s): I_%s = %g, d = %.6g m, axial strain rate %.6g 1/s, to eps_1 = %g\n",
-                stage.lateral.c_str(), stage.diameter.c_str(), stage.inertial_number, d, settings.axial_strain_rate,
-                stage.axial_strain);
+    // ε̇1 from the inertial number with the chosen diameter. d̄ (over the particles with at
+    // least 2 contacts) is measured by the module at its set-up, once the contact module has
+    // built the lists (a restart from pair records rebuilds them there); a resumed stage keeps
+    // the d̄ of its start.
+    const double density = config.material.density;
+    const auto rate_for = [stage, density](double d) {
+      const double rate = stage.inertial_number * std::sqrt(stage.pressure / density) / d;
+      std::printf("  triaxial (%s): I_%s = %g, d = %.6g m, axial strain rate %.6g 1/s, to eps_1 = %g\n",
+                  stage.lateral.c_str(), stage.diameter.c_str(), stage.inertial_number, d, rate, stage.axial_strain);
+      return rate;
+    };
+    if (stage.diameter == "dbar") {
+      settings.diameter_at_start = [contacts, sizes, density](const SimulationState& st) {
+        const StrainReference now{st.box.length, st.box.volume()};
+        return measure(st, *contacts, sizes, now, density, false).diameter_bar;
+      };
+      settings.axial_strain_rate_for = rate_for;
+    } else {
+      settings.axial_strain_rate = rate_for(stage.diameter == "dmax" ? sizes.d_max : sizes.d50);
+    }
     loading.triaxial = std::make_shared<TriaxialLoading>(settings, contacts);
     simulation.add_module(loading.triaxial);
   } else if (stage.type == "run") {
@@ -1140,6 +1151,12 @@ void check_simulation(const RunConfig& deck, const std::string& restart, bool ov
   if (rank == 0 && !checked.to_remove.empty())
     std::printf("--overwrite would remove %zu output(s) of an earlier run from %s/\n", checked.to_remove.size(),
                 checked.config.output.directory.c_str());
+  // What the restart would do: a complete run runs no step (run_simulation's first branch).
+  if (rank == 0 && checked.run_complete) {
+    const bool have_final = std::filesystem::exists(std::filesystem::path(checked.config.output.directory) / "final.data");
+    std::printf("the run in %s/ is complete: the restart would run no step%s\n", checked.config.output.directory.c_str(),
+                have_final ? " and write nothing" : ", only final.data from the checkpoint");
+  }
 }
 
 }  // namespace polydem::app

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "core/fenced_clock.hpp"
 #include "physics/contact_statistics.hpp"
@@ -19,12 +20,26 @@ void TriaxialLoading::setup(SimulationState& state) {
   integral_rate_[0] = integral_rate_[1] = 0.0;
   interval_fixed_ = settings_.control_interval > 0;
   interval_ = interval_fixed_ ? settings_.control_interval : 10;
+  if (settings_.diameter_at_start) {
+    // The contact module's set-up, before this one, has built the lists (from a restart's pair
+    // records too), so d̄ is that of the stage's start on any rank count.
+    if (!contacts_->contacts_current())
+      throw std::logic_error("triaxial: d at the stage's start asked for before the contacts were built");
+    start_from_diameter(settings_.diameter_at_start(state));
+  }
   // The axial rate from the start; the lateral servo's first command once forces exist.
   state.box.strain_rate = Vec3{{0.5 * settings_.axial_strain_rate, 0.5 * settings_.axial_strain_rate,
                                 -settings_.axial_strain_rate}};
 }
 
-void TriaxialLoading::after_setup(SimulationState& state) { control(state); }
+void TriaxialLoading::after_setup(SimulationState& state) {
+  control(state);
+}
+
+void TriaxialLoading::start_from_diameter(double d) {
+  diameter_ = d;
+  settings_.axial_strain_rate = settings_.axial_strain_rate_for(d);
+}
 
 void TriaxialLoading::control(SimulationState& state) {
   PeriodicBox& box = state.box;
@@ -78,10 +93,16 @@ void TriaxialLoading::control(SimulationState& state) {
   box.strain_rate = rate;
 }
 
-void TriaxialLoading::resume(SimulationState&) { start_ = std::chrono::steady_clock::now(); }
+void TriaxialLoading::resume(SimulationState& state) {
+  start_ = std::chrono::steady_clock::now();
+  // Checkpoints written before the measured d was saved: measured again, on the resumed state.
+  if (settings_.diameter_at_start && diameter_ <= 0.0) diameter_ = settings_.diameter_at_start(state);
+  if (settings_.diameter_at_start) start_from_diameter(diameter_);
+}
 
 void TriaxialLoading::save_state(std::map<std::string, double>& out) const {
   out["triaxial.reference_z"] = reference_z_;
+  if (settings_.diameter_at_start) out["triaxial.diameter_at_start"] = diameter_;
   out["triaxial.integral_x"] = integral_rate_[0];
   out["triaxial.integral_y"] = integral_rate_[1];
   out["triaxial.quality_samples"] = quality_.samples;
@@ -93,6 +114,10 @@ void TriaxialLoading::save_state(std::map<std::string, double>& out) const {
 
 void TriaxialLoading::restore_state(const std::map<std::string, double>& in) {
   reference_z_ = in.at("triaxial.reference_z");
+  // The d measured at the stage's start, not again on the resumed state (d̄ moves with the
+  // shear); resume() turns it into the rate with the deck's inertial number.
+  const auto d = in.find("triaxial.diameter_at_start");
+  diameter_ = d != in.end() ? d->second : 0.0;
   integral_rate_[0] = in.at("triaxial.integral_x");
   integral_rate_[1] = in.at("triaxial.integral_y");
   quality_.samples = in.at("triaxial.quality_samples");

@@ -12,6 +12,7 @@
 //! axial strain) and ends its stage at a target axial strain or a wall-clock budget.
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -24,6 +25,11 @@ namespace polydem::app {
 struct TriaxialSettings {
   std::string lateral = "constant_p";  //!< constant_p | constant_lateral | constant_volume
   double axial_strain_rate = 0.0;      //!< ε̇1 > 0: compression along z (1/s)
+  //! When set, ε̇1 = axial_strain_rate_for(d) with d measured on the state at the stage's start
+  //! (d̄, which needs the contacts), at set-up. A resumed stage takes the d its checkpoint saved,
+  //! not one measured on the sheared state.
+  std::function<double(const SimulationState&)> diameter_at_start;
+  std::function<double(double)> axial_strain_rate_for;
   double target_pressure = 1e5;        //!< p' for constant_p; also the stress scale of the servo
   double lateral_stress = 1e5;         //!< σ3 for constant_lateral
   double target_axial_strain = 0.02;   //!< stop at ε1 (compression positive)
@@ -62,6 +68,7 @@ class TriaxialLoading : public StepModule {
   const ServoQuality& quality() const { return quality_; }
   double axial_strain(const SimulationState& state) const { return -std::log(state.box.length[2] / reference_z_); }
   bool out_of_time() const { return out_of_time_; }
+  double axial_strain_rate() const { return settings_.axial_strain_rate; }
   //! Steps between servo commands in use (automatic: 10 until the first command with contacts).
   std::int64_t control_interval() const { return interval_; }
   //! Wall seconds spent in the servo's commands so far (stress sums, their reduction over the
@@ -78,6 +85,8 @@ class TriaxialLoading : public StepModule {
   double command_seconds_ = 0.0;
   std::int64_t interval_ = 10;
   bool interval_fixed_ = false;
+  void start_from_diameter(double d);
+  double diameter_ = 0.0;  //!< the measured d at the stage's start (diameter_at_start set)
   double integral_rate_[2] = {0.0, 0.0};  //!< the servo's integral term per lateral axis (1/s)
   std::chrono::steady_clock::time_point start_;
   mutable bool out_of_time_ = false;

@@ -99,6 +99,9 @@ class ContactModule : public StepModule {
   //! The next pre_force rebuilds the lists whatever the criterion says (after a multi-rank
   //! checkpoint, so that the run and its restart take the same path on).
   void request_rebuild() { rebuild_requested_ = true; }
+  //! The lists and per-contact forces describe the state as it stands (not so before the first
+  //! build, or after restore_records() until the next pre_force and force pass).
+  bool contacts_current() const { return built_ && !pending_records_; }
   //! Time spent so far in neighbor rebuilds, force passes and ghost communication (this rank).
   const PhaseTimes& phase_times() const { return times_; }
   //! Runs the safety check now; throws SafetyStop naming the particles and the step.
