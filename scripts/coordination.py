@@ -15,6 +15,8 @@ python3-scipy and python3-h5py. For each file it prints:
                     until every particle left has 2 or more; 2C' / N'
   Z_mech,iter4      the same with fewer than 4 (the frictional stability minimum of the paper's
                     f_NR); 2C' / N'
+  Z_4               the mean contact count of the particles with at least 4 contacts (one pass;
+                    "stress-transmitting" read as the paper's f_NR criterion)
   f_NR              fraction with at least 4 contacts (the paper's non-rattler fraction)
   f_iter2, f_iter4  fraction of particles left by the two iterative rules
 """
@@ -60,7 +62,8 @@ def measures(path):
     count = np.bincount(pairs.ravel(), minlength=n)
     n0, n1 = (count == 0).sum(), (count == 1).sum()
     out = {"N": n, "C": c, "Z": 2.0 * c / n,
-           "Z_mech": (2.0 * c - n1) / (n - n0 - n1), "f_NR": (count >= 4).sum() / n}
+           "Z_mech": (2.0 * c - n1) / (n - n0 - n1), "f_NR": (count >= 4).sum() / n,
+           "Z_4": count[count >= 4].mean() if (count >= 4).any() else 0.0}
     for m in (2, 4):
         left, c_left = iterative(n, pairs, m)
         out[f"Z_mech_iter{m}"] = 2.0 * c_left / left if left else 0.0
@@ -73,7 +76,7 @@ def main(argv):
     files = [a for a in argv if a != "--csv"]
     if not files:
         sys.exit(__doc__)
-    keys = ["N", "C", "Z", "Z_mech", "Z_mech_iter2", "Z_mech_iter4", "f_NR", "f_iter2", "f_iter4"]
+    keys = ["N", "C", "Z", "Z_mech", "Z_mech_iter2", "Z_mech_iter4", "Z_4", "f_NR", "f_iter2", "f_iter4"]
     if csv:
         print("file," + ",".join(keys))
     for path in files:

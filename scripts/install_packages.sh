@@ -6,7 +6,7 @@ set -euo pipefail
 packages=(cmake ninja-build g++ make pkg-config dpkg-dev xz-utils patch curl
           libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
           libeigen3-dev libtomlplusplus-dev libcli11-dev libgtest-dev libgmock-dev
-          python3 python3-numpy python3-matplotlib python3-h5py lammps)
+          python3 python3-numpy python3-scipy python3-matplotlib python3-h5py lammps)
 
 sudo_cmd=()
 if [ "$(id -u)" != 0 ]; then sudo_cmd=(sudo); fi

@@ -103,6 +103,11 @@ add_test(NAME plot_script
                  ${CMAKE_CURRENT_BINARY_DIR}/plot_run ${POLYDEM_SYSTEM_PYTHON})
 set_tests_properties(plot_script PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" SKIP_RETURN_CODE 77)
 
+add_test(NAME coordination_script
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_coordination.sh $<TARGET_FILE:polydem> ${PROJECT_SOURCE_DIR}
+                 ${POLYDEM_SYSTEM_PYTHON})
+set_tests_properties(coordination_script PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" SKIP_RETURN_CODE 77)
+
 add_test(NAME determinism_two_threads
          COMMAND test_contact_history --gtest_filter=ContactHistory.SameInputSameThreadsSameTrajectoryBitwise)
 set_tests_properties(determinism_two_threads PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2"

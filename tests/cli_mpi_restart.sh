@@ -101,4 +101,57 @@ run 1 --set output.directory='"one"' > one.log
 run 2 --set output.directory='"one_on_two"' --restart one/checkpoint_0000001000.h5 > one_on_two.log
 close one/final.data one_on_two/final.data
 close one/final.data two/final.data
+# A rank that owns no particle and holds no ghost at the checkpoint: a slab of a simple cubic
+# lattice of spheres overlapping by 1 % (x in [0.1, 0.4) of the box, vacuum around it, so that it
+# expands), on a 2 x 1 x 1 grid: rank 1 holds nothing and its stored list is empty. An empty list
+# is still its list: the restart on 2 ranks continues bit for bit and rebuilds nothing (an empty
+# list was taken for "no list": that rank alone took the pair records, and the restart hung).
+/usr/bin/python3 - slab.data <<'PY'
+import sys
+d = 1e-4; a = 0.99 * d; nx, ny = 12, 10; L = 40 * a
+rows = []
+k = 0
+for i in range(nx):
+    for j in range(ny):
+        for m in range(ny):
+            k += 1
+            rows.append(f"{k} 1 {d} 2650 {0.1 * L + (i + 0.5) * a} {(j + 0.5) * a} {(m + 0.5) * a} 0 0 0")
+head = ["slab of a simple cubic lattice", "", f"{k} atoms", "1 atom types", "", f"0 {L} xlo xhi",
+        f"0 {ny * a} ylo yhi", f"0 {ny * a} zlo zhi", "", "Atoms # sphere", ""]
+open(sys.argv[1], "w").write("\n".join(head + rows) + "\n")
+PY
+cat > slab.toml <<'TOML'
+[run]
+max_overlap = 0.05
+[material]
+shear_modulus = 29e9
+poisson_ratio = 0.2
+friction = 0.3
+restitution = 0.5
+[sample]
+file = "slab.data"
+[neighbor]
+method = "multi"
+skin = 0.2
+[domain]
+grid = [2, 1, 1]
+[[stage]]
+type = "run"
+steps = 600
+[output]
+directory = "slab"
+thermo = 100
+checkpoint = 300
+keep_checkpoints = 10
+TOML
+slab() { "$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" slab.toml --threads 1 "$@"; }
+slab > slab.log 2>&1 || { tail -20 slab.log; exit 1; }
+grep -q "rank 0 holds 1200 particles and 0 ghosts" slab.log || { echo "not the slab meant: $(grep holds slab.log)"; exit 1; }
+# (Before the fix this restart never ended: the ranks took different paths into their collectives.)
+timeout 120 "$mpiexec" -np 2 --oversubscribe --allow-run-as-root "$exe" slab.toml --threads 1 \
+  --set output.directory='"slab_again"' --restart slab/checkpoint_0000000300.h5 > slab_again.log 2>&1 ||
+  { echo "the restart failed or hung (exit $?)"; tail -20 slab_again.log; exit 1; }
+[ "$(grep rebuilds slab.log)" = "$(grep rebuilds slab_again.log)" ] || { echo "rebuilds: run $(grep rebuilds slab.log), restart $(grep rebuilds slab_again.log)"; exit 1; }
+same slab/final.data slab_again/final.data
+echo "a rank with no particle and no ghost at the checkpoint, restarted on 2 ranks: bitwise, no rebuild"
 echo "cli_mpi_restart: OK"

@@ -134,6 +134,7 @@ Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule&
   Checkpoint c;
   c.state = state;
   c.list = contacts.forces().list();
+  c.list_stored = c.list.count == state.particles.size();  // built (a rank with no particle too)
   c.tangential_history = contacts.forces().tangential_history();
   c.rebuild = contacts.criterion().reference();
   c.friction = contacts.forces().params().friction;
@@ -206,6 +207,7 @@ void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const dou
                     position_reals = 3 * static_cast<std::size_t>(reference_rows);
   if (real_count != 12 + history_reals + position_reals) fail();
   c.list.count = static_cast<int>(rows);
+  c.list_stored = true;  // this rank's own list, empty or not
   c.list.cutoff_skin = reals[0];
   c.list.offsets = to_device(rows > 0 ? offsets : std::vector<int>{0}, "neighbor::offsets");
   c.list.neighbors = to_device(neighbors, "neighbor::neighbors");
@@ -475,7 +477,8 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       a.neighbors = h5::read_ints(f, g, "neighbors", 1);
       a.history = h5::read_doubles(f, g, "tangential_history", 3);
       a.rank_levels = h5::read_ints(f, g, "rank_levels", 1);
-      const bool built = c.list.count > 0;
+      const bool built = c.list.count > 0;  // a multi-rank file stores no global list
+      c.list_stored = built;
       if (built && (c.list.count != n || a.offsets.size() != static_cast<std::size_t>(n) + 1 ||
                     a.offsets.back() != static_cast<int>(a.neighbors.size())))
         fail("the neighbor list does not match the particle count");

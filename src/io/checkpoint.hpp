@@ -82,7 +82,11 @@ struct Checkpoint {
   //! Whether the stored neighbor list continues the run as it is (one rank wrote it and one
   //! rank reads it, or each rank of the writer's decomposition reads its own); otherwise the
   //! lists are rebuilt from the records.
-  bool has_list() const { return list.count > 0; }
+  bool has_list() const { return list_stored; }
+  //! Set where `list` is filled: by the capture (a built list), from a one-rank file's list, or
+  //! from this rank's own stored contact state, which may be an empty list (a rank that owned no
+  //! particle): an empty list is a list, not a missing one.
+  bool list_stored = false;
   //! Drops the arrays (particles, list, history, records, rank runs) once the run holds what it
   //! needs of them; the scalars (step, box, extras, settings) stay for the stages' set-up.
   void release_arrays() {
