@@ -68,7 +68,7 @@ def main(argv):
             return f"no eq. ({r[f's{i}_steps']} steps, uf {r[f's{i}_uf']:.1e})"
         return f"{r[f's{i}_phi']:.4f} / {r[f's{i}_z']:.3f} / {r[f's{i}_z_mech']:.3f}"
 
-    print("| run | end of stage 1 (μ 0.15): φ / Z / Z_mech | stage 2 (μ 0.3, uf 1e-2) | stage 3 (uf 1e-3) "
+    print("| run | end of stage 1 (compression): φ / Z / Z_mech | stage 2 (μ 0.3, uf 1e-2) | stage 3 (uf 1e-3) "
           "| stage 4 (uf 1e-4) | Z_mech iterative, stage 2 | f_NR stage 2 | L/d_max | N(d ≥ 0.8 d_max) "
           "| steps 1+2 | wall (s) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

@@ -53,7 +53,7 @@ run_one() {
   t0=$(date +%s.%N)
   set +e
   "$POLYDEM" "$root/$sample/deck.toml" "$@" --overwrite --threads 1 --set sample.particles="$n" \
-    --set stage.1.max_inertial_number=0.1 --set stage.1.settle_inertial_number=2e-3 \
+    --set material.friction=0.15 --set stage.1.max_inertial_number=0.1 --set stage.1.settle_inertial_number=2e-3 \
     --set material.tangential_update="\"$update\"" --set stage.3.inertial_number="$I" \
     --set stage.3.axial_strain="$(strain_for "$sample" "$I")" \
     --set output.stage_checkpoints=true --set output.keep_checkpoints=100 --set output.checkpoint=0 \
