@@ -12,6 +12,8 @@ import csv, glob, os, re, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import coordination  # noqa: E402
+import h5py  # noqa: E402
+import numpy as np  # noqa: E402
 
 EQ = re.compile(r"at equilibrium after (\d+) steps: p = \S+ Pa, phi = ([0-9.]+), Z = ([0-9.]+), "
                 r"Z_mech = ([0-9.]+), unbalanced force (\S+)")
@@ -50,9 +52,9 @@ def main(argv):
         if len(ckpts) >= 2:
             m = coordination.measures(ckpts[1])
             row.update({f"s2_{k}": v for k, v in m.items() if k in ("Z_mech_iter2", "f_iter2", "f_NR")})
-            with coordination.h5py.File(ckpts[1], "r") as f:  # the representative volume
-                d = 2.0 * coordination.np.asarray(f["particles/radius"])
-                row["box_over_dmax"] = float(coordination.np.cbrt(coordination.np.prod(f.attrs["box_length"]))) / d.max()
+            with h5py.File(ckpts[1], "r") as f:  # the representative volume
+                d = 2.0 * np.asarray(f["particles/radius"])
+                row["box_over_dmax"] = float(np.cbrt(np.prod(f.attrs["box_length"]))) / d.max()
                 row["n_large"] = int((d >= 0.8 * d.max()).sum())
         rows.append(row)
     keys = sorted({k for r in rows for k in r}, key=lambda k: (k != "label", k))

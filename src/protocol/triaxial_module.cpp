@@ -32,9 +32,7 @@ void TriaxialLoading::setup(SimulationState& state) {
                                 -settings_.axial_strain_rate}};
 }
 
-void TriaxialLoading::after_setup(SimulationState& state) {
-  control(state);
-}
+void TriaxialLoading::after_setup(SimulationState& state) { control(state); }
 
 void TriaxialLoading::start_from_diameter(double d) {
   diameter_ = d;
