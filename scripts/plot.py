@@ -23,6 +23,9 @@ inertial numbers; --label names the curves), each run one point, the paper's Fig
   * the run's inertial numbers I_dmax, I_d50, I_dbar: the means over the shear stage of the
     columns i_dmax, i_d50, i_dbar (I = eps_1-dot d sqrt(rho/p), d = d_max, the median d_50 and the
     volume-weighted mean diameter of the particles with two or more contacts).
+With a window, each value has an error bar: its standard deviation over the window (what the
+value fluctuates by, and its drift there), normalised values the two runs' relative ones added in
+quadrature; series.csv gives them as NAME_sd and NAME_normalised_sd.
 Values are normalised by those of the group's reference run: as in the paper, the run whose I_dmax
 is nearest 1e-3 (--reference VALUE picks another I_dmax; --reference smallest the quasi-static
 end).  Figures: 9 eta, 10 phi, 11 Z_mech, 14 f_NR (normalised and raw), against I_dmax; 15 eta
@@ -290,8 +293,10 @@ def summarise_run(run_dir, strain, window):
         y = data[column][rows][order]
         if in_window is not None and np.count_nonzero(in_window & np.isfinite(y)) > 0:
             point[column] = float(np.nanmean(y[in_window]))
+            point[column + "_sd"] = float(np.nanstd(y[in_window]))
         else:
             point[column] = float(np.interp(target, eps, y))
+            point[column + "_sd"] = float("nan")
     for column in INERTIAL:
         values = data[column][rows]
         values = values[np.isfinite(values) & (values > 0)]
@@ -352,6 +357,12 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
         for p in points:
             for column in SERIES_QUANTITIES:
                 p[column + "_norm"] = p[column] / ref[column] if ref[column] != 0 else float("nan")
+                # The error bar: the fluctuation (1 sd) over the window of the run and of the
+                # reference run, added in quadrature (the reference's own bar: its own sd).
+                rel = (p[column + "_sd"] / p[column]) ** 2 if p[column] != 0 else float("nan")
+                if p is not ref and ref[column] != 0:
+                    rel += (ref[column + "_sd"] / ref[column]) ** 2
+                p[column + "_norm_sd"] = abs(p[column + "_norm"]) * float(np.sqrt(rel))
         reached = [p["eps_1"] for p in points]
         if max(reached) > 1.1 * min(reached):
             print(f"plot.py: series {label!r}: the runs are compared at different axial strains "
@@ -366,6 +377,8 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
         head = ["series", "run", "reference", "eps_1"] + list(INERTIAL)
         for column, (_, name) in SERIES_QUANTITIES.items():
             head += [name, name + "_normalised"]
+        for column, (_, name) in SERIES_QUANTITIES.items():
+            head += [name + "_sd", name + "_normalised_sd"]
         out.writerow(head)
         for label, points, ref in curves:
             for p in points:
@@ -373,13 +386,16 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
                 row += [f"{p[c]:.6g}" for c in INERTIAL]
                 for column in SERIES_QUANTITIES:
                     row += [f"{p[column]:.6g}", f"{p[column + '_norm']:.6g}"]
+                for column in SERIES_QUANTITIES:
+                    row += [f"{p[column + '_sd']:.6g}", f"{p[column + '_norm_sd']:.6g}"]
                 out.writerow(row)
 
     if strain is None:
         at = r"end of shear"
     else:
         at = rf"$\varepsilon_1$ = {100 * strain:.3g} %"
-    how = f"mean over the last {100 * window:.3g} % of the strain" if window > 0 else "point value"
+    how = (f"mean over the last {100 * window:.3g} % of the strain, bars 1 sd over it" if window > 0
+           else "point value")
     ref_text = (r"the smallest $I_{d_\mathrm{max}}$" if reference == "smallest"
                 else rf"$I_{{d_\mathrm{{max}}}}$ nearest {reference:g}")
     title = f"at {at} ({how});\nnormalised by the run at {ref_text}"
@@ -390,7 +406,11 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
         for label, points, ref in curves:
             x = [p[x_column] for p in points]
             y = [p[column + "_norm"] if normalised else p[column] for p in points]
-            ax.plot(x, y, "o-", ms=5, lw=1.2, label=label)
+            err = [p[column + ("_norm_sd" if normalised else "_sd")] for p in points]
+            if all(np.isfinite(err)):
+                ax.errorbar(x, y, yerr=err, fmt="o-", ms=5, lw=1.2, capsize=3, label=label)
+            else:
+                ax.plot(x, y, "o-", ms=5, lw=1.2, label=label)
         ax.set_xscale("log")
         ax.set_xlabel(INERTIAL[x_column])
         symbol = SERIES_QUANTITIES[column][0]

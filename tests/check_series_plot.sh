@@ -50,11 +50,15 @@ for name in fig9_eta_vs_I fig10_phi_vs_I fig11_z_mech_vs_I fig14_f_nr_vs_I fig15
   grep -q "/$name.png\$" "$work/plot.log" || { echo "check_series_plot.sh: FAIL: no $name.png"; exit 1; }
 done
 "$python" "$runs" verify "$r" "$work/plots/series.csv" 1e-3
+# The markdown table of the same series.csv: one row per run, eta with its error bar.
+table=$("$python" "$(dirname "$plot")/series_table.py" "$work/plots/series.csv")
+[ "$(echo "$table" | grep -c '^| \(A5\|B20\) |')" = 6 ] || { echo "$table"; echo "check_series_plot.sh: FAIL: table rows"; exit 1; }
+echo "$table" | grep -q '| 0.600 ± 0.0005 | 1.000 ± 0.0008 |' || { echo "$table"; echo "check_series_plot.sh: FAIL: table values"; exit 1; }
 
 "$python" "$plot" --series "$r"/A5/I_1e-0{2,3,4} --series "$r"/B20/I_1e-0{2,3,4} --reference smallest \
                   --window 0 --strain 0.01 --out "$work/plots_smallest" | tee "$work/plot_smallest.log"
 check_pngs "$work/plot_smallest.log" 5
-"$python" "$runs" verify "$r" "$work/plots_smallest/series.csv" 1e-4
+"$python" "$runs" verify "$r" "$work/plots_smallest/series.csv" 1e-4 point
 
 # A run that did not reach --strain is left out with a message, not plotted at the wrong strain.
 if "$python" "$plot" --series "$r"/A5/I_1e-0{2,3,4} --strain 0.03 --out "$work/plots_short" >"$work/short.log" 2>&1; then

@@ -2,8 +2,11 @@
 """Synthetic triaxial runs for the series figures of scripts/plot.py (tests/check_series_plot.sh).
 
   series_runs.py make HEADER ROOT     ROOT/<sample>/I_<I>/thermo.csv for two samples x three I_dmax
-  series_runs.py verify ROOT CSV REF  checks plot.py's series.csv against the model below; REF is
-                                      the I_dmax of the reference run the table must normalise by
+  series_runs.py verify ROOT CSV REF [point]
+                                      checks plot.py's series.csv against the model below; REF is
+                                      the I_dmax of the reference run the table must normalise by;
+                                      point: the table holds point values at eps_1 = 1 % (--window 0
+                                      --strain 0.01: row 40, eta + ETA_WOBBLE, no error bars)
 
 HEADER is a real thermo.csv header (tests/fixtures/thermo_header.csv).  Each run has a compression
 stage and an equilibration stage with values that must not leak into the figures (eta = 5, phi =
@@ -21,6 +24,9 @@ SAMPLES = {"A5": 0.02, "B20": 0.05}  # d(eta_cs)/d(log10 I) of each sample
 INERTIAL = [1e-2, 1e-3, 1e-4]
 FINAL_STRAIN = 0.02
 ROWS = 81
+# eta alternates by +-ETA_WOBBLE about the model in the shear: the windowed mean barely moves
+# (by ETA_WOBBLE / 21 over its 21 rows), its standard deviation (series.csv's eta_sd) is it.
+ETA_WOBBLE = 5e-4
 
 
 def critical_state(sample, inertial):
@@ -61,6 +67,7 @@ def make(header_path, root):
                 row = {"step": step, "stage": 3, "eps_1": eps}
                 for name, value in cs.items():
                     row[name] = value + (initial[name] - value) * relax
+                row["eta"] += ETA_WOBBLE * (-1) ** k
                 wobble = 1.0 + 1e-3 * math.sin(1.7 * k)  # the servo's p fluctuates about p'
                 row["i_dmax"] = inertial * wobble
                 row["i_d50"] = 0.455 * inertial * wobble
@@ -85,7 +92,7 @@ def make(header_path, root):
     print(f"series_runs.py: {len(SAMPLES) * len(INERTIAL)} runs under {root}")
 
 
-def verify(root, table, reference):
+def verify(root, table, reference, point=False):
     with open(table, newline="") as f:
         rows = list(csv.DictReader(f))
     if len(rows) != len(SAMPLES) * len(INERTIAL):
@@ -105,6 +112,9 @@ def verify(root, table, reference):
         if (inertial == reference) != (row["reference"] == "1"):
             sys.exit(f"series_runs.py: FAIL: {row['run']}: reference = {row['reference']}")
         cs, ref = critical_state(sample, inertial), critical_state(sample, reference)
+        if point:
+            cs["eta"] += ETA_WOBBLE
+            ref["eta"] += ETA_WOBBLE
         for column, name in (("eta", "eta"), ("solid_fraction", "phi"), ("z_mech", "z_mech"), ("f_nr", "f_nr")):
             value, normalised = float(row[name]), float(row[name + "_normalised"])
             if not math.isclose(value, cs[column], rel_tol=1e-4):
@@ -113,13 +123,25 @@ def verify(root, table, reference):
                 sys.exit(f"series_runs.py: FAIL: {row['run']}: {name}_normalised = {normalised}, expected "
                          f"{cs[column] / ref[column]:.6g}")
             checked += 1
+        # Error bars: eta's spread over the window, and the normalised one in quadrature.
+        if point:
+            if not (math.isnan(float(row["eta_sd"])) and math.isnan(float(row["eta_normalised_sd"]))):
+                sys.exit(f"series_runs.py: FAIL: {row['run']}: a point value with an error bar")
+            continue
+        sd, norm_sd = float(row["eta_sd"]), float(row["eta_normalised_sd"])
+        if not math.isclose(sd, ETA_WOBBLE, rel_tol=0.01):
+            sys.exit(f"series_runs.py: FAIL: {row['run']}: eta_sd = {sd}, expected {ETA_WOBBLE:g}")
+        rel = (ETA_WOBBLE / cs["eta"]) ** 2 + (0.0 if inertial == reference else (ETA_WOBBLE / ref["eta"]) ** 2)
+        expected = cs["eta"] / ref["eta"] * math.sqrt(rel)
+        if not math.isclose(norm_sd, expected, rel_tol=0.02):
+            sys.exit(f"series_runs.py: FAIL: {row['run']}: eta_normalised_sd = {norm_sd}, expected {expected:.6g}")
     print(f"series_runs.py: {table}: {checked} values and their normalisation by I_dmax = {reference:g} OK")
 
 
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "make":
         make(sys.argv[2], sys.argv[3])
-    elif len(sys.argv) == 5 and sys.argv[1] == "verify":
-        verify(sys.argv[2], sys.argv[3], float(sys.argv[4]))
+    elif len(sys.argv) in (5, 6) and sys.argv[1] == "verify" and sys.argv[5:] in ([], ["point"]):
+        verify(sys.argv[2], sys.argv[3], float(sys.argv[4]), sys.argv[5:] == ["point"])
     else:
         sys.exit(__doc__)

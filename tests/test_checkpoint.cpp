@@ -176,8 +176,8 @@ TEST(Checkpoint, RestartContinuesBitwiseIntoAFreshSimulation) {
   fs::remove_all(dir);
 }
 
-// The writer streams every array through a block buffer and hashes it in a separate pass, in the
-// format's order: written in blocks of 7 rows (every array crosses block boundaries, the last
+// The writer streams every array through a block buffer and hashes each block on its way into the
+// file, in the format's order: written in blocks of 7 rows (every array crosses block boundaries, the last
 // block is partial), the file holds the same data and checksum as one written in a single block,
 // loads, and continues the run bitwise.
 TEST(Checkpoint, StreamedInSmallBlocksTheFileHoldsTheSameDataAndContinuesBitwise) {
@@ -220,6 +220,79 @@ TEST(Checkpoint, StreamedInSmallBlocksTheFileHoldsTheSameDataAndContinuesBitwise
   expect_bitwise_equal(resumed.sim->state(), uninterrupted());
   fs::remove_all(one);
   fs::remove_all(small);
+}
+
+// Format 4 hashes the pair records and rank runs first (the order the streaming writer sends
+// them); format 3 hashed them last, and its files (the prepared samples of earlier runs) still
+// load. Reference: FNV-1a recomputed here with the C API over the raw datasets, in each order:
+// a file relabelled 3 with the format-3 hash loads and continues bitwise; the same hash under the
+// label 4 is refused, as is the format-4 hash under the label 3.
+TEST(Checkpoint, FormatThreeFilesWithTheirChecksumOrderStillLoad) {
+  const fs::path dir = fresh_directory("checkpoint_format3");
+  const std::string good = checkpoint_after_half(dir);
+  const auto bytes_of = [](hid_t f, const char* name) {
+    const hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
+    const hid_t type = H5Dget_type(d), space = H5Dget_space(d);
+    std::vector<unsigned char> out(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)) * H5Tget_size(type));
+    if (!out.empty()) H5Dread(d, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
+    H5Sclose(space);
+    H5Tclose(type);
+    H5Dclose(d);
+    return out;
+  };
+  const std::vector<std::string> particle_order = {
+      "/particles/id", "/particles/position", "/particles/velocity", "/particles/angular_velocity",
+      "/particles/force", "/particles/torque", "/particles/radius", "/particles/mass", "/particles/inertia",
+      "/particles/level", "/particles/flags", "/neighbor/offsets", "/neighbor/neighbors",
+      "/neighbor/tangential_history", "/rebuild/reference_position", "/particles/rank_counts",
+      "/neighbor/rank_levels"};
+  const std::vector<std::string> records_order = {"/records/carrier", "/records/partner", "/records/value",
+                                                  "/rank_local/sizes", "/rank_local/ints", "/rank_local/reals"};
+  const auto fnv = [&](const std::string& path, bool records_first) {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    std::uint64_t hash = 1469598103934665603ULL;
+    std::vector<std::string> order = records_first ? records_order : particle_order;
+    const std::vector<std::string>& rest = records_first ? particle_order : records_order;
+    order.insert(order.end(), rest.begin(), rest.end());
+    for (const std::string& name : order)
+      for (unsigned char b : bytes_of(f, name.c_str())) hash = (hash ^ b) * 1099511628211ULL;
+    H5Fclose(f);
+    long long out;
+    std::memcpy(&out, &hash, sizeof out);
+    return out;
+  };
+  const auto relabel = [&](const std::string& name, long long version, long long checksum) {
+    const std::string path = (dir / name).string();
+    fs::copy_file(good, path);
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    for (const auto& [attribute, value] : {std::pair<const char*, long long>{"format_version", version},
+                                           std::pair<const char*, long long>{"content_checksum", checksum}}) {
+      const hid_t a = H5Aopen(f, attribute, H5P_DEFAULT);
+      H5Awrite(a, H5T_NATIVE_LLONG, &value);
+      H5Aclose(a);
+    }
+    H5Fclose(f);
+    return path;
+  };
+  ASSERT_EQ(app::kCheckpointFormatVersion, 4);
+  const long long v4 = fnv(good, true), v3 = fnv(good, false);
+  ASSERT_NE(v3, v4) << "the records must be non-empty for the two orders to differ";
+  {  // the file as written: format 4, its own hash
+    const hid_t f = H5Fopen(good.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    const hid_t a = H5Aopen(f, "content_checksum", H5P_DEFAULT);
+    long long stored = 0;
+    H5Aread(a, H5T_NATIVE_LLONG, &stored);
+    H5Aclose(a);
+    H5Fclose(f);
+    EXPECT_EQ(stored, v4);
+  }
+  const std::string three = relabel("three.h5", 3, v3);
+  GasRun resumed = resume_from(three);
+  resumed.sim->run(kHalf);
+  expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+  EXPECT_NE(expect_load_error(relabel("four_with_three.h5", 4, v3)).find("checksum mismatch"), std::string::npos);
+  EXPECT_NE(expect_load_error(relabel("three_with_four.h5", 3, v4)).find("checksum mismatch"), std::string::npos);
+  fs::remove_all(dir);
 }
 
 TEST(Checkpoint, DamagedOrMismatchedFilesGiveClearErrors) {

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <random>
@@ -20,6 +21,8 @@
 #include "comm/distribute.hpp"
 #include "comm/ghost_exchange.hpp"
 #include "contact_test_rig.hpp"
+#include "io/checkpoint.hpp"
+#include "io/checkpoint_writer.hpp"
 #include "packing_fixture.hpp"
 #include "physics/material.hpp"
 
@@ -395,6 +398,100 @@ TEST(Domain, GatherByIdGivesEveryParticleOnceInIdOrderWithItsFields) {
     EXPECT_EQ(all.flags[i], k % 2);
     EXPECT_DOUBLE_EQ(all.mass[i], 2650.0 * 4.0 / 3.0 * M_PI * std::pow(all.radius[i], 3));
   }
+}
+
+// The checkpoint writer streams every rank's rows to rank 0 block by block (no gathered copy).
+// Reference: the live state itself, gathered by id (the gather tested above), each rank's own
+// pair records and /rank_local run sizes. The file written in blocks of 7 rows (every array
+// crosses block and rank boundaries) holds the same data as one written in blocks of 1e9 rows,
+// and both pass the loader's content checksum.
+TEST(Domain, CheckpointStreamedFromEveryRankHoldsEveryParticleRecordAndRankRun) {
+  const int rank = world_rank(), ranks = world_size();
+  const Packing p = ratio10_packing();
+  TestRun run = make_run(p.sample.particles, p.sample.box, p.dt, p.skin, true);
+  run.simulation->run(30);  // contacts with a tangential history
+  const app::SimulationState& state = run.simulation->state();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("polydem_mpi_checkpoint_" + std::to_string(ranks));
+  if (rank == 0) std::filesystem::remove_all(dir);
+  MPI_Barrier(MPI_COMM_WORLD);
+  std::vector<std::string> paths;
+  for (std::int64_t block : {std::int64_t{7}, std::int64_t{1} << 30}) {
+    const std::int64_t before = app::set_checkpoint_block_rows(block);
+    app::CheckpointWriter writer((dir / std::to_string(block)).string(), 1, MPI_COMM_WORLD);
+    paths.push_back(writer.write(state, *run.contacts));
+    app::set_checkpoint_block_rows(before);
+  }
+
+  // What each rank holds, collected here (test-sized data).
+  const HostParticles live = comm::gather_particles(state.particles, MPI_COMM_WORLD, true);
+  std::vector<GlobalId> carrier, partner;
+  std::vector<double> value;
+  app::capture_history_records(state, *run.contacts, carrier, partner, value);
+  std::vector<std::int64_t> ints;
+  std::vector<double> reals;
+  app::capture_rank_local(*run.contacts, ints, reals);
+  const long long mine[4] = {static_cast<long long>(state.particles.size()), static_cast<long long>(carrier.size()),
+                             static_cast<long long>(ints.size()), static_cast<long long>(reals.size())};
+  std::vector<long long> each(4 * static_cast<std::size_t>(ranks));
+  MPI_Allgather(mine, 4, MPI_LONG_LONG, each.data(), 4, MPI_LONG_LONG, MPI_COMM_WORLD);
+  std::vector<std::pair<GlobalId, GlobalId>> my_pairs;
+  for (std::size_t k = 0; k < carrier.size(); ++k) my_pairs.emplace_back(carrier[k], partner[k]);
+  std::sort(my_pairs.begin(), my_pairs.end());
+  const std::vector<std::pair<GlobalId, GlobalId>> pairs = all_pairs(my_pairs);
+  if (rank != 0) return;
+
+  std::vector<app::Checkpoint> loaded;
+  for (const std::string& path : paths) loaded.push_back(app::load_checkpoint(path));  // checksum checked
+  for (const app::Checkpoint& c : loaded) {
+    ASSERT_EQ(c.rank_counts.size(), static_cast<std::size_t>(ranks));
+    std::int64_t records = 0;
+    for (int r = 0; r < ranks; ++r) {
+      EXPECT_EQ(c.rank_counts[static_cast<std::size_t>(r)], each[4 * static_cast<std::size_t>(r)]);
+      records += each[4 * static_cast<std::size_t>(r) + 1];
+    }
+    // Records and rank runs of every rank, rank by rank.
+    ASSERT_EQ(static_cast<std::int64_t>(c.record_carrier.size()), records);
+    std::vector<std::pair<GlobalId, GlobalId>> stored;
+    for (std::size_t k = 0; k < c.record_carrier.size(); ++k) stored.emplace_back(c.record_carrier[k], c.record_partner[k]);
+    std::sort(stored.begin(), stored.end());
+    EXPECT_EQ(stored, pairs);
+    if (ranks > 1) {
+      ASSERT_EQ(c.local_sizes.size(), 2 * static_cast<std::size_t>(ranks));
+      for (int r = 0; r < ranks; ++r) {
+        EXPECT_EQ(c.local_sizes[2 * static_cast<std::size_t>(r)], each[4 * static_cast<std::size_t>(r) + 2]);
+        EXPECT_EQ(c.local_sizes[2 * static_cast<std::size_t>(r) + 1], each[4 * static_cast<std::size_t>(r) + 3]);
+      }
+    }
+    // Every particle once, with its fields.
+    const auto same3 = [](const Vec3& x, const Vec3& y) { return x[0] == y[0] && x[1] == y[1] && x[2] == y[2]; };
+    HostParticles h = c.state.particles.copy_to_host();
+    ASSERT_EQ(h.size(), live.size());
+    std::vector<std::size_t> order(h.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return h.id[a] < h.id[b]; });
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      const std::size_t i = order[k];
+      ASSERT_EQ(h.id[i], live.id[k]);
+      EXPECT_TRUE(same3(h.position[i], live.position[k])) << "position of id " << h.id[i];
+      EXPECT_TRUE(same3(h.velocity[i], live.velocity[k])) << "velocity of id " << h.id[i];
+      EXPECT_TRUE(same3(h.angular_velocity[i], live.angular_velocity[k])) << "angular_velocity of id " << h.id[i];
+      EXPECT_TRUE(same3(h.force[i], live.force[k])) << "force of id " << h.id[i];
+      EXPECT_TRUE(same3(h.torque[i], live.torque[k])) << "torque of id " << h.id[i];
+      EXPECT_EQ(h.radius[i], live.radius[k]);
+      EXPECT_EQ(h.level[i], live.level[k]);
+    }
+  }
+  // The two block sizes: the same rows in the same order.
+  const HostParticles a = loaded[0].state.particles.copy_to_host(), b = loaded[1].state.particles.copy_to_host();
+  EXPECT_EQ(a.id, b.id);
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    EXPECT_TRUE(a.position[i][0] == b.position[i][0] && a.position[i][1] == b.position[i][1] &&
+                a.position[i][2] == b.position[i][2]);
+  EXPECT_EQ(loaded[0].record_value, loaded[1].record_value);
+  EXPECT_EQ(loaded[0].local_ints, loaded[1].local_ints);
+  EXPECT_EQ(loaded[0].local_reals, loaded[1].local_reals);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Domain, BadDecompositionRequestsFailOnEveryRankWithAClearMessage) {

@@ -1,12 +1,19 @@
 #include "io/checkpoint.hpp"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <optional>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <stdexcept>
 
+#include "io/atomic_file.hpp"
 #include "io/hdf5_io.hpp"
+#include "run/rank_reduce.hpp"
 
 namespace polydem::app {
 
@@ -60,10 +67,6 @@ View to_device_rows(const std::vector<double>& rows, const std::string& label) {
   Kokkos::deep_copy(view, host);
   return view;
 }
-std::vector<int> to_host(const IndexView& view) {
-  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
-  return std::vector<int>(host.data(), host.data() + host.extent(0));
-}
 IndexView to_device(const std::vector<int>& v, const std::string& label) {
   IndexView view(label, v.size());
   const auto host = Kokkos::create_mirror_view(view);
@@ -88,8 +91,18 @@ struct HostArrays {
   std::vector<std::int64_t> local_sizes, local_ints;
   std::vector<double> local_reals;
 
-  std::int64_t checksum() const {
+  //! Format 4 hashes (and writes) the records and rank runs first; 2 and 3 hash them last.
+  std::int64_t checksum(std::int64_t version) const {
     Checksum c;
+    const auto records_and_runs = [&] {
+      c.add(record_carrier);
+      c.add(record_partner);
+      c.add(record_value);
+      c.add(local_sizes);  // empty (no bytes) in format 2: its checksums still hold
+      c.add(local_ints);
+      c.add(local_reals);
+    };
+    if (version >= 4) records_and_runs();
     c.add(id);
     for (const auto* v : {&position, &velocity, &angular_velocity, &force, &torque, &radius, &mass, &inertia})
       c.add(*v);
@@ -101,12 +114,7 @@ struct HostArrays {
     c.add(reference_position);
     c.add(rank_counts);
     c.add(rank_levels);
-    c.add(record_carrier);
-    c.add(record_partner);
-    c.add(record_value);
-    c.add(local_sizes);  // empty (no bytes) in format 2: its checksums still hold
-    c.add(local_ints);
-    c.add(local_reals);
+    if (version < 4) records_and_runs();
     return c.value();
   }
 };
@@ -130,52 +138,84 @@ void capture_history_records(const SimulationState& state, const ContactModule& 
   }
 }
 
-Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule& contacts, CheckpointExtras extras) {
-  Checkpoint c;
-  c.state = state;
-  c.list = contacts.forces().list();
-  c.list_stored = c.list.count == state.particles.size();  // built (a rank with no particle too)
-  c.tangential_history = contacts.forces().tangential_history();
-  c.rebuild = contacts.criterion().reference();
-  c.friction = contacts.forces().params().friction;
-  c.neighbor_method = contacts.settings().method;
-  c.neighbor_levels = contacts.levels_in_use();
-  c.skin = contacts.settings().skin;
-  c.extras = std::move(extras);
-  c.ranks = 1;
-  c.rank_counts = {static_cast<std::int64_t>(state.particles.size())};
-  c.rank_levels = {c.neighbor_levels};
-  capture_history_records(state, contacts, c.record_carrier, c.record_partner, c.record_value);
-  return c;
-}
-
 // Encoding of a rank's run in /rank_local.
 // ints:  list rows, list slots, reference rows, rebuild count, ghost stages S, the S send-list
 //        lengths, then the send lists, the list's offsets (rows + 1) and its neighbors (slots)
 // reals: list cutoff_skin, rebuild box lo, length, strain_rate (3 each), rebuild skin, max_cutoff,
 //        then the tangential history (3 per slot) and the reference positions (3 per row)
+namespace {
+
+//! One rank's /rank_local runs in the encoding above, read piecewise from the contact module's
+//! arrays (host mirrors: the arrays themselves on a host build) instead of copied out: what the
+//! checkpoint writer streams, and what capture_rank_local copies into two vectors.
+class RankLocalRuns {
+ public:
+  explicit RankLocalRuns(const ContactModule& contacts) {
+    const neighbor::NeighborList& list = contacts.forces().list();
+    const neighbor::RebuildReference reference = contacts.criterion().reference();
+    if (list.count > 0) {
+      offsets_ = Kokkos::create_mirror_view_and_copy(HostSpace(), list.offsets);
+      neighbors_ = Kokkos::create_mirror_view_and_copy(HostSpace(), list.neighbors);
+    }
+    history_ = Kokkos::create_mirror_view_and_copy(HostSpace(), contacts.forces().tangential_history());
+    positions_ = Kokkos::create_mirror_view_and_copy(HostSpace(), reference.position);
+    const std::vector<std::vector<int>> sends =
+        contacts.exchange() ? contacts.exchange()->send_lists() : std::vector<std::vector<int>>{};
+    int_head_ = {list.count, static_cast<std::int64_t>(neighbors_.extent(0)),
+                 static_cast<std::int64_t>(positions_.extent(0)), reference.builds,
+                 static_cast<std::int64_t>(sends.size())};
+    for (const auto& send : sends) int_head_.push_back(static_cast<std::int64_t>(send.size()));
+    for (const auto& send : sends) int_head_.insert(int_head_.end(), send.begin(), send.end());
+    real_head_ = {list.cutoff_skin};
+    for (const Vec3* v : {&reference.box.lo, &reference.box.length, &reference.box.strain_rate})
+      for (int d = 0; d < 3; ++d) real_head_.push_back((*v)[d]);
+    real_head_.push_back(reference.skin);
+    real_head_.push_back(reference.max_cutoff);
+  }
+  std::int64_t int_count() const {
+    return static_cast<std::int64_t>(int_head_.size() + offsets_.extent(0) + neighbors_.extent(0));
+  }
+  std::int64_t real_count() const {
+    return static_cast<std::int64_t>(real_head_.size() + 3 * (history_.extent(0) + positions_.extent(0)));
+  }
+  //! Elements [first, first + count) of the int run into `out`.
+  void ints(std::int64_t first, std::int64_t count, std::int64_t* out) const {
+    const std::int64_t head = static_cast<std::int64_t>(int_head_.size()),
+                       offsets = static_cast<std::int64_t>(offsets_.extent(0));
+    for (std::int64_t k = first; k < first + count; ++k)
+      *out++ = k < head ? int_head_[static_cast<std::size_t>(k)]
+                        : k < head + offsets ? offsets_(k - head) : neighbors_(k - head - offsets);
+  }
+  void reals(std::int64_t first, std::int64_t count, double* out) const {
+    const std::int64_t head = static_cast<std::int64_t>(real_head_.size()),
+                       history = 3 * static_cast<std::int64_t>(history_.extent(0));
+    for (std::int64_t k = first; k < first + count; ++k) {
+      if (k < head) {
+        *out++ = real_head_[static_cast<std::size_t>(k)];
+      } else if (k < head + history) {
+        *out++ = history_((k - head) / 3, (k - head) % 3);
+      } else {
+        *out++ = positions_((k - head - history) / 3, (k - head - history) % 3);
+      }
+    }
+  }
+
+ private:
+  std::vector<std::int64_t> int_head_;  //!< the counts and the ghost send lists
+  std::vector<double> real_head_;       //!< cutoff skin and the rebuild reference's box and radii
+  decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), IndexView())) offsets_, neighbors_;
+  decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), physics::SlotVectorView())) history_;
+  decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), VectorView())) positions_;
+};
+
+}  // namespace
+
 void capture_rank_local(const ContactModule& contacts, std::vector<std::int64_t>& ints, std::vector<double>& reals) {
-  const neighbor::NeighborList& list = contacts.forces().list();
-  const neighbor::RebuildReference reference = contacts.criterion().reference();
-  const std::vector<int> offsets = list.count > 0 ? to_host(list.offsets) : std::vector<int>{};
-  const std::vector<int> neighbors = list.count > 0 ? to_host(list.neighbors) : std::vector<int>{};
-  const std::vector<double> history = to_host_rows(contacts.forces().tangential_history());
-  const std::vector<double> positions = to_host_rows(reference.position);
-  const std::vector<std::vector<int>> sends =
-      contacts.exchange() ? contacts.exchange()->send_lists() : std::vector<std::vector<int>>{};
-  ints = {list.count, static_cast<std::int64_t>(neighbors.size()), static_cast<std::int64_t>(positions.size() / 3),
-          reference.builds, static_cast<std::int64_t>(sends.size())};
-  for (const auto& send : sends) ints.push_back(static_cast<std::int64_t>(send.size()));
-  for (const auto& send : sends) ints.insert(ints.end(), send.begin(), send.end());
-  ints.insert(ints.end(), offsets.begin(), offsets.end());
-  ints.insert(ints.end(), neighbors.begin(), neighbors.end());
-  reals = {list.cutoff_skin};
-  for (const Vec3* v : {&reference.box.lo, &reference.box.length, &reference.box.strain_rate})
-    for (int d = 0; d < 3; ++d) reals.push_back((*v)[d]);
-  reals.push_back(reference.skin);
-  reals.push_back(reference.max_cutoff);
-  reals.insert(reals.end(), history.begin(), history.end());
-  reals.insert(reals.end(), positions.begin(), positions.end());
+  const RankLocalRuns runs(contacts);
+  ints.resize(static_cast<std::size_t>(runs.int_count()));
+  reals.resize(static_cast<std::size_t>(runs.real_count()));
+  runs.ints(0, runs.int_count(), ints.data());
+  runs.reals(0, runs.real_count(), reals.data());
 }
 
 void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,
@@ -233,119 +273,200 @@ template <>
 hid_t native_type<std::int64_t>() { return H5T_NATIVE_INT64; }
 template <>
 hid_t native_type<std::int32_t>() { return H5T_NATIVE_INT32; }
-
-//! Dataset `name` of `rows` × `columns` values of T, filled block by block by
-//! fill(first_row, row_count, out) into a buffer of at most block_rows rows: the memory a
-//! checkpoint adds is one block, not a copy of the state. With `f` null the blocks are only
-//! hashed into `sum` (the checksum pass), with `sum` null only written.
-std::int64_t block_rows = 1 << 15;
-template <class T, class Fill>
-void stream_rows(const h5::File* f, hid_t group, const char* name, std::int64_t rows, int columns, Checksum* sum,
-                 Fill fill) {
-  std::optional<h5::RowSink> sink;
-  if (f) sink.emplace(*f, group, name, rows, columns, native_type<T>());
-  std::vector<T> buffer(static_cast<std::size_t>(std::min(rows, block_rows) * columns));
-  for (std::int64_t first = 0; first < rows; first += block_rows) {
-    const std::int64_t count = std::min(block_rows, rows - first);
-    fill(first, count, buffer.data());
-    if (sum) sum->add(buffer.data(), static_cast<std::size_t>(count * columns));
-    if (sink) sink->write(first, count, buffer.data());
-  }
-}
-//! The first `rows` rows of a View (3 columns when rank 2), through a host mirror (the View itself
-//! on a host build: no copy).
-template <class T, class View>
-void stream_view(const h5::File* f, hid_t group, const char* name, const View& view, std::int64_t rows,
-                 Checksum* sum) {
-  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
-  if constexpr (View::rank == 1) {
-    stream_rows<T>(f, group, name, rows, 1, sum, [&](std::int64_t first, std::int64_t count, T* out) {
-      for (std::int64_t k = 0; k < count; ++k) out[k] = static_cast<T>(host(first + k));
-    });
-  } else {
-    stream_rows<T>(f, group, name, rows, 3, sum, [&](std::int64_t first, std::int64_t count, T* out) {
-      for (std::int64_t k = 0; k < count; ++k)
-        for (int d = 0; d < 3; ++d) out[3 * k + d] = host(first + k, d);
-    });
-  }
-}
 template <class T>
-void stream_vector(const h5::File* f, hid_t group, const char* name, const std::vector<T>& v, int columns,
-                   Checksum* sum) {
-  if (!f) {  // contiguous already: hashed in place
-    sum->add(v);
-    return;
-  }
-  stream_rows<T>(f, group, name, static_cast<std::int64_t>(v.size()) / columns, columns, sum,
-                 [&](std::int64_t first, std::int64_t count, T* out) {
-                   std::copy(v.begin() + first * columns, v.begin() + (first + count) * columns, out);
-                 });
-}
+MPI_Datatype mpi_type();
+template <>
+MPI_Datatype mpi_type<double>() { return MPI_DOUBLE; }
+template <>
+MPI_Datatype mpi_type<std::int64_t>() { return MPI_INT64_T; }
+template <>
+MPI_Datatype mpi_type<std::int32_t>() { return MPI_INT32_T; }
+
 template <class T>
 void release(std::vector<T>& v) {
   std::vector<T>().swap(v);
 }
 
-//! The groups of a checkpoint file (null handles in the checksum pass).
-struct Groups {
-  hid_t particles = -1, records = -1, neighbor = -1, rebuild = -1, rank_local = -1;
+std::int64_t block_rows = 1 << 15;
+constexpr int kRowsTag = 7301;
+
+//! The datasets of a checkpoint, each with the rows of every rank of `comm` in rank order, into
+//! rank 0's file, block by block: a rank fills at most block_rows rows into one buffer and sends
+//! them (rank 0 writes its own), so the memory a checkpoint adds on any rank is one block, not a
+//! copy of the state, and rank 0 never holds another rank's arrays. Every block is hashed into
+//! the content checksum on its way into the file, in the format's order (HostArrays::checksum).
+//! A failed write on rank 0 is kept and the other ranks' rows are still received, so that no
+//! rank waits forever; rank 0 reports it after the last dataset.
+class RankRows {
+ public:
+  //! `file`: rank 0's file, null on the other ranks and on rank 0 when it could not be created.
+  RankRows(MPI_Comm comm, const h5::File* file) : comm_(comm), file_(file) {
+    if (comm_ != MPI_COMM_NULL) {
+      MPI_Comm_rank(comm_, &rank_);
+      MPI_Comm_size(comm_, &ranks_);
+    }
+  }
+
+  //! Dataset `name` of `group` (rank 0's handle) of every rank's `local_rows` rows of `columns`
+  //! values; fill(first, count, out) gives this rank's rows [first, first + count); done() is
+  //! called once this rank's rows are out (rank 0: in its file), e.g. to free them.
+  template <class T, class Fill, class Done>
+  void dataset(hid_t group, const char* name, std::int64_t local_rows, int columns, Fill fill, Done done) {
+    std::vector<std::int64_t> rows(static_cast<std::size_t>(ranks_), local_rows);
+    if (ranks_ > 1) MPI_Gather(&local_rows, 1, MPI_INT64_T, rows.data(), 1, MPI_INT64_T, 0, comm_);
+    // One MPI message per block: its element count must fit an int.
+    const std::int64_t block = ranks_ > 1 ? std::min(block_rows, (std::int64_t{1} << 28) / columns) : block_rows;
+    const std::int64_t most = rank_ == 0 ? *std::max_element(rows.begin(), rows.end()) : local_rows;
+    std::vector<T> buffer(static_cast<std::size_t>(std::min(most, block) * columns));
+    if (rank_ != 0) {
+      for (std::int64_t first = 0; first < local_rows; first += block) {
+        const std::int64_t count = std::min(block, local_rows - first);
+        fill(first, count, buffer.data());
+        MPI_Send(buffer.data(), static_cast<int>(count * columns), mpi_type<T>(), 0, kRowsTag, comm_);
+      }
+      done();
+      return;
+    }
+    std::int64_t total = 0;
+    for (std::int64_t r : rows) total += r;
+    total_ = total;
+    std::optional<h5::RowSink> sink;
+    guarded([&] {
+      if (file_) sink.emplace(*file_, group, name, total, columns, native_type<T>());
+    });
+    std::int64_t offset = 0;
+    for (int r = 0; r < ranks_; ++r) {
+      const std::int64_t mine = rows[static_cast<std::size_t>(r)];
+      for (std::int64_t first = 0; first < mine; first += block) {
+        const std::int64_t count = std::min(block, mine - first);
+        if (r == 0) {
+          fill(first, count, buffer.data());
+        } else {
+          MPI_Recv(buffer.data(), static_cast<int>(count * columns), mpi_type<T>(), r, kRowsTag, comm_,
+                   MPI_STATUS_IGNORE);
+        }
+        sum_.add(buffer.data(), static_cast<std::size_t>(count * columns));
+        if (sink) guarded([&] { sink->write(offset, count, buffer.data()); });
+        offset += count;
+      }
+      if (r == 0) done();
+    }
+  }
+  template <class T, class Fill>
+  void dataset(hid_t group, const char* name, std::int64_t local_rows, int columns, Fill fill) {
+    dataset<T>(group, name, local_rows, columns, fill, [] {});
+  }
+  //! The first `rows` rows of a View (3 columns when rank 2), through a host mirror (the View
+  //! itself on a host build: no copy).
+  template <class T, class View>
+  void view(hid_t group, const char* name, const View& v, std::int64_t rows) {
+    const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), v);
+    if constexpr (View::rank == 1) {
+      dataset<T>(group, name, rows, 1, [&](std::int64_t first, std::int64_t count, T* out) {
+        for (std::int64_t k = 0; k < count; ++k) out[k] = static_cast<T>(host(first + k));
+      });
+    } else {
+      dataset<T>(group, name, rows, 3, [&](std::int64_t first, std::int64_t count, T* out) {
+        for (std::int64_t k = 0; k < count; ++k)
+          for (int d = 0; d < 3; ++d) out[3 * k + d] = host(first + k, d);
+      });
+    }
+  }
+  //! A host vector of `columns` values a row, freed once it is out.
+  template <class T>
+  void vector(hid_t group, const char* name, std::vector<T>& v, int columns) {
+    dataset<T>(
+        group, name, static_cast<std::int64_t>(v.size()) / columns, columns,
+        [&](std::int64_t first, std::int64_t count, T* out) {
+          std::copy(v.begin() + first * columns, v.begin() + (first + count) * columns, out);
+        },
+        [&] { release(v); });
+  }
+
+  std::int64_t checksum() const { return sum_.value(); }
+  //! Rank 0: the rows of every rank in the last dataset.
+  std::int64_t total() const { return total_; }
+  //! Rank 0: the first failure of its file (null when every write went through).
+  std::exception_ptr error() const { return error_; }
+  void fail(std::exception_ptr e) {
+    if (!error_) error_ = e;
+  }
+
+ private:
+  template <class Write>
+  void guarded(Write write) {
+    if (error_) return;
+    try {
+      write();
+    } catch (...) {
+      error_ = std::current_exception();
+    }
+  }
+
+  MPI_Comm comm_;
+  int rank_ = 0, ranks_ = 1;
+  const h5::File* file_;
+  Checksum sum_;
+  std::exception_ptr error_;
+  std::int64_t total_ = 0;
 };
 
-//! Every array of the checkpoint in the order the content checksum visits them
-//! (HostArrays::checksum), hashed (f null) or written (then `drop`: the records and rank runs
-//! are written first and freed as soon as they are in the file, so that they and the finished
-//! file image are not in memory together).
-void stream_arrays(const h5::File* f, const Groups& g, Checkpoint& c, bool drop, Checksum* sum) {
-  const Particles& p = c.state.particles;
-  const std::int64_t n = p.size();
-  const auto extent = [](const auto& view) { return static_cast<std::int64_t>(view.extent(0)); };
-  // Written (f), a vector is freed at once when `drop` (hashing leaves it).
-  const auto vector = [&](hid_t group, const char* name, auto& v, int columns, bool freed) {
-    stream_vector(f, group, name, v, columns, sum);
-    if (f && drop && freed) release(v);
-  };
-  const auto records = [&] {
-    vector(g.records, "carrier", c.record_carrier, 1, true);
-    vector(g.records, "partner", c.record_partner, 1, true);
-    vector(g.records, "value", c.record_value, 3, true);
-  };
-  const auto rank_runs = [&] {
-    vector(g.rank_local, "sizes", c.local_sizes, 1, false);
-    vector(g.rank_local, "ints", c.local_ints, 1, true);
-    vector(g.rank_local, "reals", c.local_reals, 1, true);
-  };
-  if (f) {  // writing: the host vectors first
-    records();
-    rank_runs();
+//! The groups of a checkpoint file (rank 0's handles; -1 elsewhere).
+struct Groups {
+  h5::Handle particles, records, neighbor, rebuild, rank_local;
+};
+
+//! Rank 0's attributes and extras, after the datasets.
+void write_header(const h5::File& f, const Groups& g, const SimulationState& state, const ContactModule& contacts,
+                  const CheckpointExtras& extras, int ranks, const neighbor::NeighborList& list,
+                  const neighbor::RebuildReference& rebuild, std::int64_t particles, std::int64_t checksum) {
+  const hid_t root = f.id();
+  std::array<int, 3> grid{{1, 1, 1}};
+  if (ranks > 1 && contacts.exchange()) grid = contacts.exchange()->decomposition().grid();
+  h5::write_attribute(f, root, "format_version", kCheckpointFormatVersion);
+  h5::write_attribute(f, root, "ranks", static_cast<std::int64_t>(ranks));
+  h5::write_attribute(f, root, "grid", std::array<double, 3>{{static_cast<double>(grid[0]),
+                                                              static_cast<double>(grid[1]),
+                                                              static_cast<double>(grid[2])}});
+  h5::write_attribute(f, root, "particles", particles);
+  h5::write_attribute(f, root, "step", static_cast<std::int64_t>(state.step));
+  h5::write_attribute(f, root, "time", state.time);
+  h5::write_attribute(f, root, "timestep", state.timestep);
+  h5::write_attribute(f, root, "friction", contacts.forces().params().friction);
+  h5::write_attribute(f, root, "box_lo", array3(state.box.lo));
+  h5::write_attribute(f, root, "box_length", array3(state.box.length));
+  h5::write_attribute(f, root, "strain_rate", array3(state.box.strain_rate));
+  h5::write_attribute(f, root, "content_checksum", checksum);
+  h5::write_attribute(f, g.neighbor, "method", contacts.settings().method);
+  h5::write_attribute(f, g.neighbor, "levels", static_cast<std::int64_t>(contacts.levels_in_use()));
+  h5::write_attribute(f, g.neighbor, "skin", contacts.settings().skin);
+  h5::write_attribute(f, g.neighbor, "cutoff_skin", list.cutoff_skin);
+  h5::write_attribute(f, g.neighbor, "rows", static_cast<std::int64_t>(list.count));
+  h5::write_attribute(f, g.rebuild, "box_lo", array3(rebuild.box.lo));
+  h5::write_attribute(f, g.rebuild, "box_length", array3(rebuild.box.length));
+  h5::write_attribute(f, g.rebuild, "strain_rate", array3(rebuild.box.strain_rate));
+  h5::write_attribute(f, g.rebuild, "skin", rebuild.skin);
+  h5::write_attribute(f, g.rebuild, "max_cutoff", rebuild.max_cutoff);
+  h5::write_attribute(f, g.rebuild, "builds", static_cast<std::int64_t>(rebuild.builds));
+  const h5::Handle e = f.create_group("extras");
+  std::vector<std::string> number_keys, string_keys, string_values;
+  std::vector<double> number_values;
+  for (const auto& [k, v] : extras.numbers) {
+    number_keys.push_back(k);
+    number_values.push_back(v);
   }
-  stream_view<std::int64_t>(f, g.particles, "id", p.id, n, sum);
-  stream_view<double>(f, g.particles, "position", p.position, n, sum);
-  stream_view<double>(f, g.particles, "velocity", p.velocity, n, sum);
-  stream_view<double>(f, g.particles, "angular_velocity", p.angular_velocity, n, sum);
-  stream_view<double>(f, g.particles, "force", p.force, n, sum);
-  stream_view<double>(f, g.particles, "torque", p.torque, n, sum);
-  stream_view<double>(f, g.particles, "radius", p.radius, n, sum);
-  stream_view<double>(f, g.particles, "mass", p.mass, n, sum);
-  stream_view<double>(f, g.particles, "inertia", p.inertia, n, sum);
-  stream_view<std::int32_t>(f, g.particles, "level", p.level, n, sum);
-  stream_view<std::int32_t>(f, g.particles, "flags", p.flags, n, sum);
-  stream_view<std::int32_t>(f, g.neighbor, "offsets", c.list.offsets, extent(c.list.offsets), sum);
-  stream_view<std::int32_t>(f, g.neighbor, "neighbors", c.list.neighbors, extent(c.list.neighbors), sum);
-  stream_view<double>(f, g.neighbor, "tangential_history", c.tangential_history, extent(c.tangential_history), sum);
-  stream_view<double>(f, g.rebuild, "reference_position", c.rebuild.position, extent(c.rebuild.position), sum);
-  stream_vector(f, g.particles, "rank_counts", c.rank_counts, 1, sum);
-  stream_vector(f, g.neighbor, "rank_levels", c.rank_levels, 1, sum);
-  if (!f) {  // hashing: in the checksum's order
-    records();
-    rank_runs();
+  for (const auto& [k, v] : extras.strings) {
+    string_keys.push_back(k);
+    string_values.push_back(v);
   }
+  const std::int64_t values = static_cast<std::int64_t>(number_values.size());
+  h5::write_strings(f, e, "number_keys", number_keys);
+  h5::write_rows(f, e, "number_values", h5::RowBlock{0, values, values}, 1, number_values.data());
+  h5::write_strings(f, e, "string_keys", string_keys);
+  h5::write_strings(f, e, "string_values", string_values);
 }
 
-void write_checkpoint(const std::string& path, Checkpoint& c, bool drop);
-
 }  // namespace
-
-void write_checkpoint_file(const std::string& path, Checkpoint&& c) { write_checkpoint(path, c, true); }
 
 std::int64_t set_checkpoint_block_rows(std::int64_t rows) {
   if (rows < 1) throw std::invalid_argument("set_checkpoint_block_rows: at least one row");
@@ -354,77 +475,160 @@ std::int64_t set_checkpoint_block_rows(std::int64_t rows) {
   return before;
 }
 
-namespace {
+void write_checkpoint_file(const std::string& path, const SimulationState& state, const ContactModule& contacts,
+                           const CheckpointExtras& extras, MPI_Comm comm) {
+  const int ranks = ranks_of(comm);
+  int rank = 0;
+  if (comm != MPI_COMM_NULL) MPI_Comm_rank(comm, &rank);
+  const bool one_rank = ranks == 1;
+  // One rank stores its list, history and rebuild reference as they are; several store none
+  // (each rank's goes into its /rank_local run) and an empty list: one offset, 0.
+  const neighbor::NeighborList list = one_rank ? contacts.forces().list() : neighbor::NeighborList{};
+  const neighbor::RebuildReference rebuild = one_rank ? contacts.criterion().reference() : neighbor::RebuildReference{};
+  const physics::SlotVectorView history = one_rank ? contacts.forces().tangential_history() : physics::SlotVectorView{};
 
-void write_checkpoint(const std::string& path, Checkpoint& c, bool drop) {
-  const std::int64_t n = c.state.particles.size();
-  Checksum sum;
-  stream_arrays(nullptr, Groups{}, c, false, &sum);  // the checksum pass: reads, allocates one block
-  const std::string temporary = h5::temporary_name(path, MPI_COMM_NULL);
-  try {
-    h5::File f = h5::File::create(temporary, MPI_COMM_NULL, path);
-    const hid_t root = f.id();
-    const auto block = [](std::size_t rows) {
-      return h5::RowBlock{0, static_cast<std::int64_t>(rows), static_cast<std::int64_t>(rows)};
-    };
-    {  // every handle of the file closed before f.close()
-    const h5::Handle particles = f.create_group("particles"), records = f.create_group("records"),
-                     neighbor = f.create_group("neighbor"), rebuild = f.create_group("rebuild"),
-                     rank_local = f.create_group("rank_local");
-    stream_arrays(&f, Groups{particles, records, neighbor, rebuild, rank_local}, c, drop, nullptr);
-
-    h5::write_attribute(f, root, "format_version", kCheckpointFormatVersion);
-    h5::write_attribute(f, root, "ranks", static_cast<std::int64_t>(c.ranks));
-    h5::write_attribute(f, root, "grid", std::array<double, 3>{{static_cast<double>(c.grid[0]),
-                                                                static_cast<double>(c.grid[1]),
-                                                                static_cast<double>(c.grid[2])}});
-    h5::write_attribute(f, root, "particles", n);
-    h5::write_attribute(f, root, "step", static_cast<std::int64_t>(c.state.step));
-    h5::write_attribute(f, root, "time", c.state.time);
-    h5::write_attribute(f, root, "timestep", c.state.timestep);
-    h5::write_attribute(f, root, "friction", c.friction);
-    h5::write_attribute(f, root, "box_lo", array3(c.state.box.lo));
-    h5::write_attribute(f, root, "box_length", array3(c.state.box.length));
-    h5::write_attribute(f, root, "strain_rate", array3(c.state.box.strain_rate));
-    h5::write_attribute(f, root, "content_checksum", sum.value());
-    h5::write_attribute(f, neighbor, "method", c.neighbor_method);
-    h5::write_attribute(f, neighbor, "levels", static_cast<std::int64_t>(c.neighbor_levels));
-    h5::write_attribute(f, neighbor, "skin", c.skin);
-    h5::write_attribute(f, neighbor, "cutoff_skin", c.list.cutoff_skin);
-    h5::write_attribute(f, neighbor, "rows", static_cast<std::int64_t>(c.list.count));
-    h5::write_attribute(f, rebuild, "box_lo", array3(c.rebuild.box.lo));
-    h5::write_attribute(f, rebuild, "box_length", array3(c.rebuild.box.length));
-    h5::write_attribute(f, rebuild, "strain_rate", array3(c.rebuild.box.strain_rate));
-    h5::write_attribute(f, rebuild, "skin", c.rebuild.skin);
-    h5::write_attribute(f, rebuild, "max_cutoff", c.rebuild.max_cutoff);
-    h5::write_attribute(f, rebuild, "builds", static_cast<std::int64_t>(c.rebuild.builds));
-    {
-      const h5::Handle g = f.create_group("extras");
-      std::vector<std::string> number_keys, string_keys, string_values;
-      std::vector<double> number_values;
-      for (const auto& [k, v] : c.extras.numbers) {
-        number_keys.push_back(k);
-        number_values.push_back(v);
-      }
-      for (const auto& [k, v] : c.extras.strings) {
-        string_keys.push_back(k);
-        string_values.push_back(v);
-      }
-      h5::write_strings(f, g, "number_keys", number_keys);
-      h5::write_rows(f, g, "number_values", block(number_values.size()), 1, number_values.data());
-      h5::write_strings(f, g, "string_keys", string_keys);
-      h5::write_strings(f, g, "string_values", string_values);
+  std::string temporary;
+  std::optional<h5::File> f;
+  Groups g;
+  std::exception_ptr early;
+  if (rank == 0) {
+    try {
+      temporary = h5::temporary_name(path, MPI_COMM_NULL);
+      f.emplace(h5::File::create(temporary, MPI_COMM_NULL, path));
+      g.particles = f->create_group("particles");
+      g.records = f->create_group("records");
+      g.neighbor = f->create_group("neighbor");
+      g.rebuild = f->create_group("rebuild");
+      g.rank_local = f->create_group("rank_local");
+    } catch (...) {
+      early = std::current_exception();
     }
-    }
-    f.close();
-    h5::publish(temporary, path, MPI_COMM_NULL);
-  } catch (...) {
-    std::remove(temporary.c_str());
-    throw;
   }
-}
+  RankRows out(one_rank ? MPI_COMM_NULL : comm, early ? nullptr : (f ? &*f : nullptr));
+  if (early) out.fail(early);
 
-}  // namespace
+  const Particles& p = state.particles;
+  const std::int64_t n = p.size();
+  const auto extent = [](const auto& view) { return static_cast<std::int64_t>(view.extent(0)); };
+  // Format 4's order: first what exists only for the checkpoint (the pair records and each rank's
+  // encoded contact state, made now and freed as soon as they are out), while the file image is
+  // still small; then the particle arrays, which the run holds anyway.
+  {  // the tangential history as pair records by global id, streamed from the Views
+    const PairRecords r = contacts.forces().history_records(p);
+    const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), p.id);
+    const auto carrier = Kokkos::create_mirror_view_and_copy(HostSpace(), r.carrier);
+    const auto partner = Kokkos::create_mirror_view_and_copy(HostSpace(), r.partner);
+    const auto value = Kokkos::create_mirror_view_and_copy(HostSpace(), r.value);
+    out.dataset<GlobalId>(g.records, "carrier", r.count, 1, [&](std::int64_t first, std::int64_t count, GlobalId* o) {
+      for (std::int64_t k = 0; k < count; ++k) o[k] = ids(carrier(first + k));
+    });
+    out.dataset<GlobalId>(g.records, "partner", r.count, 1, [&](std::int64_t first, std::int64_t count, GlobalId* o) {
+      for (std::int64_t k = 0; k < count; ++k) o[k] = partner(first + k);
+    });
+    out.dataset<double>(g.records, "value", r.count, 3, [&](std::int64_t first, std::int64_t count, double* o) {
+      for (std::int64_t k = 0; k < count; ++k)
+        for (int d = 0; d < 3; ++d) o[3 * k + d] = value(first + k, d);
+    });
+  }
+  {  // each rank's own contact state (several ranks; empty datasets for one), streamed
+    std::optional<RankLocalRuns> runs;
+    if (!one_rank) runs.emplace(contacts);
+    std::vector<std::int64_t> sizes;
+    if (runs) sizes = {runs->int_count(), runs->real_count()};
+    out.vector(g.rank_local, "sizes", sizes, 1);
+    out.dataset<std::int64_t>(g.rank_local, "ints", runs ? runs->int_count() : 0, 1,
+                              [&](std::int64_t first, std::int64_t count, std::int64_t* o) { runs->ints(first, count, o); });
+    out.dataset<double>(g.rank_local, "reals", runs ? runs->real_count() : 0, 1,
+                        [&](std::int64_t first, std::int64_t count, double* o) { runs->reals(first, count, o); });
+  }
+
+#if defined(__GLIBC__)
+  // The records' arrays, just freed, are holes in the heap that would stay resident under the
+  // file image as it grows: back to the system (perf/RESULTS.md, "Memory").
+  malloc_trim(0);
+#endif
+  out.view<std::int64_t>(g.particles, "id", p.id, n);
+  const std::int64_t particles = out.total();  // of every rank (rank 0)
+  out.view<double>(g.particles, "position", p.position, n);
+  out.view<double>(g.particles, "velocity", p.velocity, n);
+  out.view<double>(g.particles, "angular_velocity", p.angular_velocity, n);
+  out.view<double>(g.particles, "force", p.force, n);
+  out.view<double>(g.particles, "torque", p.torque, n);
+  out.view<double>(g.particles, "radius", p.radius, n);
+  out.view<double>(g.particles, "mass", p.mass, n);
+  out.view<double>(g.particles, "inertia", p.inertia, n);
+  out.view<std::int32_t>(g.particles, "level", p.level, n);
+  out.view<std::int32_t>(g.particles, "flags", p.flags, n);
+  if (one_rank) {
+    out.view<std::int32_t>(g.neighbor, "offsets", list.offsets, extent(list.offsets));
+    out.view<std::int32_t>(g.neighbor, "neighbors", list.neighbors, extent(list.neighbors));
+  } else {
+    std::vector<std::int32_t> offsets(rank == 0 ? 1 : 0, 0);
+    out.vector(g.neighbor, "offsets", offsets, 1);
+    std::vector<std::int32_t> none;
+    out.vector(g.neighbor, "neighbors", none, 1);
+  }
+  out.view<double>(g.neighbor, "tangential_history", history, extent(history));
+  out.view<double>(g.rebuild, "reference_position", rebuild.position, extent(rebuild.position));
+  std::vector<std::int64_t> counts{n};
+  out.vector(g.particles, "rank_counts", counts, 1);
+  std::vector<std::int32_t> levels{contacts.levels_in_use()};
+  out.vector(g.neighbor, "rank_levels", levels, 1);
+  // Rank 0 ends the file (or keeps the first error); then every rank learns how it went.
+  std::exception_ptr error;
+  if (rank == 0) {
+    if (!out.error()) {
+      try {
+        write_header(*f, g, state, contacts, extras, ranks, list, rebuild, particles, out.checksum());
+      } catch (...) {
+        out.fail(std::current_exception());
+      }
+    }
+    g = Groups{};  // every handle of the file closed before f.close()
+    if (!out.error()) {
+      try {
+        f->close();
+        h5::publish(temporary, path, MPI_COMM_NULL);
+      } catch (...) {
+        out.fail(std::current_exception());
+      }
+    }
+    error = out.error();
+    if (error) {
+      f.reset();
+      if (!temporary.empty()) std::remove(temporary.c_str());
+    }
+  }
+  if (one_rank) {
+    if (error) std::rethrow_exception(error);
+    return;
+  }
+  int failed = 0;  // 1: an error, 2: a WriteError (the OS refused the write)
+  std::string why;
+  if (error) {
+    try {
+      std::rethrow_exception(error);
+    } catch (const WriteError& e) {
+      failed = 2;
+      why = e.what();
+    } catch (const std::exception& e) {
+      failed = 1;
+      why = e.what();
+    } catch (...) {
+      failed = 1;
+      why = "checkpoint '" + path + "': an unknown error";
+    }
+  }
+  MPI_Bcast(&failed, 1, MPI_INT, 0, comm);
+  if (!failed) return;
+  // Every rank throws rank 0's message: whichever prints first may end the others (MPI_Abort).
+  int length = static_cast<int>(why.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, comm);
+  why.resize(static_cast<std::size_t>(length));
+  MPI_Bcast(why.data(), length, MPI_CHAR, 0, comm);
+  if (failed == 2) throw WriteError(why);
+  throw std::runtime_error(why);
+}
 
 Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_particles) {
   const auto fail = [&path](const std::string& what) -> void {
@@ -540,7 +744,7 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
           real_sum != static_cast<std::int64_t>(a.local_reals.size()))
         fail("the /rank_local sizes do not match its data or the rank count");
     }
-    if (h5::read_int_attribute(f, root, "content_checksum") != a.checksum())
+    if (h5::read_int_attribute(f, root, "content_checksum") != a.checksum(version))
       fail("content checksum mismatch: the data are damaged");
 
     // Each array moves on as soon as it is converted: a restart's memory peak is this load.

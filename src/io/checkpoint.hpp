@@ -22,7 +22,9 @@
 //! keep the list (bitwise restart without a rebuild) and carry the records too, so they restart
 //! on several ranks as well.
 //!
-//! Layout (format_version 3; version 2, the same without /rank_local, is read too): root attributes format_version, ranks, particles (count), step, time,
+//! Layout (format_version 4; 3, the same with the content checksum over the records and rank runs
+//! last instead of first, and 2, also without /rank_local, are read too): root attributes
+//! format_version, ranks, particles (count), step, time,
 //! timestep, friction, box_lo, box_length, strain_rate, content_checksum; groups /particles
 //! (id, position, velocity, angular_velocity, force, torque, radius, mass, inertia, level,
 //! flags, rank_counts), /neighbor (offsets, neighbors, tangential_history, rank_levels;
@@ -30,6 +32,8 @@
 //! max_cutoff, builds), /extras (number_keys, number_values, string_keys, string_values), /rank_local (sizes: two per writer
 //! rank, the lengths of its runs in ints and reals; ints, reals: the runs rank by rank, in the
 //! encoding of capture_rank_local in checkpoint.cpp).
+#include <mpi.h>
+
 #include <array>
 #include <cstdint>
 #include <map>
@@ -41,9 +45,10 @@
 
 namespace polydem::app {
 
-//! Version of the layout above; a file of another version is refused.
-constexpr std::int64_t kCheckpointFormatVersion = 3;
-//! The oldest version still read (no /rank_local: a multi-rank one restarts with a rebuild).
+//! Version of the layout above; a file of another version is refused. 4: the checksum visits the
+//! records and rank runs first, the order in which the streaming writer sends them.
+constexpr std::int64_t kCheckpointFormatVersion = 4;
+//! The oldest version still read (2: no /rank_local, a multi-rank one restarts with a rebuild).
 constexpr std::int64_t kCheckpointOldestReadVersion = 2;
 
 //! Stage and servo state that the driver saves and reads back; polydem's checkpoint code only
@@ -103,10 +108,6 @@ struct Checkpoint {
   }
 };
 
-//! The checkpoint of a running simulation (Views shared, not copied).
-Checkpoint capture_checkpoint(const SimulationState& state, const ContactModule& contacts,
-                              CheckpointExtras extras = {});
-
 //! The tangential history of `contacts` as pair records by global id (host; 3 values per record),
 //! the form in which a checkpoint stores it.
 void capture_history_records(const SimulationState& state, const ContactModule& contacts,
@@ -121,11 +122,16 @@ void capture_rank_local(const ContactModule& contacts, std::vector<std::int64_t>
 void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,
                       Checkpoint& c);
 
-//! Writes `checkpoint` to `path` atomically (temporary file, fsync, rename). Throws
-//! std::runtime_error naming the file on failure; an earlier file at `path` is then intact.
-//! Consumes the checkpoint's host vectors (records, rank runs): each is freed as soon as it is in
-//! the file, so that they and the finished file image are not in memory together.
-void write_checkpoint_file(const std::string& path, Checkpoint&& checkpoint);
+//! Writes the checkpoint of a running simulation to `path` atomically (temporary file, fsync,
+//! rename). Collective over `comm` (MPI_COMM_NULL: this process alone): rank 0 writes the one
+//! file. Every dataset is streamed from the Views of every rank, rank by rank, one block of rows
+//! at a time (a rank sends its blocks to rank 0, which writes them and hashes them into the
+//! content checksum): no rank holds a copy of the state or of another rank's arrays, only the
+//! file image on rank 0 (h5::File) and one block. Throws std::runtime_error (WriteError when the
+//! OS refused the write) naming the file on failure, on every rank with rank 0's message; an
+//! earlier file at `path` is then intact.
+void write_checkpoint_file(const std::string& path, const SimulationState& state, const ContactModule& contacts,
+                           const CheckpointExtras& extras, MPI_Comm comm);
 //! Rows per block of the streaming writer (default 32768); returns the previous value. For tests:
 //! small blocks make every array cross block boundaries.
 std::int64_t set_checkpoint_block_rows(std::int64_t rows);

@@ -11,7 +11,6 @@
 #include <regex>
 #include <stdexcept>
 
-#include "comm/distribute.hpp"
 #include "io/atomic_file.hpp"
 #include "run/rank_reduce.hpp"
 
@@ -20,28 +19,10 @@ namespace polydem::app {
 namespace {
 
 namespace fs = std::filesystem;
-using IndexView = Kokkos::View<int*, MemSpace>;
 
 const std::regex& checkpoint_pattern() {
   static const std::regex pattern(R"(checkpoint_(\d+)\.h5)");
   return pattern;
-}
-
-template <class T>
-std::vector<T> gather_vector(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
-  int rank = 0, ranks = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &ranks);
-  int count = static_cast<int>(mine.size());
-  std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-  std::vector<T> all;
-  if (rank == 0) {
-    for (int r = 1; r < ranks; ++r) displs[static_cast<std::size_t>(r)] = displs[static_cast<std::size_t>(r - 1)] + counts[static_cast<std::size_t>(r - 1)];
-    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
-  }
-  MPI_Gatherv(mine.data(), count, type, all.data(), counts.data(), displs.data(), type, 0, comm);
-  return all;
 }
 
 }  // namespace
@@ -74,68 +55,7 @@ std::string CheckpointWriter::write(const SimulationState& state, const ContactM
   const int ranks = ranks_of(comm_);
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);
-  if (ranks == 1) {
-    write_checkpoint_file(path, capture_checkpoint(state, contacts, extras));
-  } else {
-    // Everything to rank 0, rank by rank in each rank's particle order; the records by id.
-    Checkpoint c;
-    c.state.box = state.box;
-    c.state.step = state.step;
-    c.state.time = state.time;
-    c.state.timestep = state.timestep;
-    c.friction = contacts.forces().params().friction;
-    c.neighbor_method = contacts.settings().method;
-    c.neighbor_levels = contacts.levels_in_use();
-    c.skin = contacts.settings().skin;
-    c.extras = extras;
-    c.ranks = ranks;
-    if (contacts.exchange()) c.grid = contacts.exchange()->decomposition().grid();
-    std::vector<GlobalId> carrier, partner;
-    std::vector<double> value;
-    capture_history_records(state, contacts, carrier, partner, value);
-    c.record_carrier = gather_vector(carrier, MPI_INT64_T, comm_);
-    c.record_partner = gather_vector(partner, MPI_INT64_T, comm_);
-    c.record_value = gather_vector(value, MPI_DOUBLE, comm_);
-    const std::vector<std::int64_t> count{static_cast<std::int64_t>(state.particles.size())};
-    c.rank_counts = gather_vector(count, MPI_INT64_T, comm_);
-    c.rank_levels = gather_vector(std::vector<int>{contacts.levels_in_use()}, MPI_INT, comm_);
-    std::vector<std::int64_t> local_ints;
-    std::vector<double> local_reals;
-    capture_rank_local(contacts, local_ints, local_reals);
-    const std::vector<std::int64_t> local_sizes{static_cast<std::int64_t>(local_ints.size()),
-                                                static_cast<std::int64_t>(local_reals.size())};
-    c.local_sizes = gather_vector(local_sizes, MPI_INT64_T, comm_);
-    c.local_ints = gather_vector(local_ints, MPI_INT64_T, comm_);
-    c.local_reals = gather_vector(local_reals, MPI_DOUBLE, comm_);
-    HostParticles all = comm::gather_particles(state.particles, comm_, false);
-    int failed = 0;  // 1: an error, 2: a WriteError (the OS refused the write)
-    std::string why;
-    if (rank == 0) {
-      try {
-        c.state.particles.copy_from_host(all);
-        all = HostParticles{};  // one copy of the gathered particles while the file is written
-        c.list.offsets = IndexView("neighbor::offsets", 1);
-        c.list.neighbors = IndexView("neighbor::neighbors", 0);
-        write_checkpoint_file(path, std::move(c));  // c is not used after the write
-      } catch (const WriteError& e) {
-        failed = 2;
-        why = e.what();
-      } catch (const std::exception& e) {
-        failed = 1;
-        why = e.what();
-      }
-    }
-    MPI_Bcast(&failed, 1, MPI_INT, 0, comm_);
-    if (failed) {
-      // Every rank throws rank 0's message: whichever prints first may end the others (MPI_Abort).
-      int length = static_cast<int>(why.size());
-      MPI_Bcast(&length, 1, MPI_INT, 0, comm_);
-      why.resize(static_cast<std::size_t>(length));
-      MPI_Bcast(why.data(), length, MPI_CHAR, 0, comm_);
-      if (failed == 2) throw WriteError(why);
-      throw std::runtime_error(why);
-    }
-  }
+  write_checkpoint_file(path, state, contacts, extras, comm_);
   if (rank == 0) {
   {
     AtomicFile latest(directory_ + "/latest");

@@ -4,11 +4,10 @@
 //! name) is replaced atomically; then all but the newest `keep` checkpoints are deleted. A write
 //! killed at any point leaves `latest` naming a complete checkpoint.
 //!
-//! Several ranks: the writer gathers every rank's owned particles to rank 0 (rank by rank, each in
-//! its order) with the history as pair records, and rank 0 writes the one file (checkpoint.hpp).
-//! No neighbor list is stored then: the run rebuilds its lists right after each checkpoint
-//! (ContactModule::request_rebuild) and the restart does the same, so that on the same rank count
-//! and threads the continuation is bitwise.
+//! Several ranks: rank 0 writes the one file, every rank's owned particles rank by rank in its
+//! order and its contact state, streamed to it block by block (checkpoint.hpp); each rank's lists
+//! go into its /rank_local run, so that a restart on the same decomposition continues bitwise
+//! without a rebuild.
 #include <mpi.h>
 
 #include <cstdint>
