@@ -28,6 +28,13 @@ from scipy.spatial import cKDTree
 
 
 def contacts(path):
+    """Particle count and the touching pairs (i, j) of a checkpoint."""
+    r, pairs, _ = contacts_with_overlap(path)
+    return len(r), pairs
+
+
+def contacts_with_overlap(path):
+    """Radii, the touching pairs (i, j) and their overlaps r_i + r_j - |x_ij| > 0."""
     with h5py.File(path, "r") as f:
         lo = np.asarray(f.attrs["box_lo"], dtype=float)
         length = np.asarray(f.attrs["box_length"], dtype=float)
@@ -40,7 +47,8 @@ def contacts(path):
     d = x[pairs[:, 0]] - x[pairs[:, 1]]
     d -= length * np.round(d / length)
     gap = np.sqrt((d * d).sum(axis=1)) - r[pairs[:, 0]] - r[pairs[:, 1]]
-    return len(r), pairs[gap < 0.0]
+    touching = gap < 0.0
+    return r, pairs[touching], -gap[touching]
 
 
 def iterative(n, pairs, minimum):

@@ -32,6 +32,19 @@ want = {"N": 65, "C": 188, "Z": 376 / 65, "Z_mech": 375 / 64, "Z_mech_iter2": 37
 for k, v in want.items():
     assert abs(m[k] - v) < 1e-12, (k, m[k], v)
 print("lattice with a vacancy and a two-sphere chain: every count as constructed")
+# scripts/force_network.py on the same packing: the Hertz forces sqrt(R*) delta^1.5 of the
+# constructed overlaps (186 lattice contacts of 1e-9, E1 on the +x site 0.05 + 5e-10, E2 on E1 0.01).
+spec = importlib.util.spec_from_file_location("force_network", sys.argv[1].replace("coordination.py", "force_network.py"))
+fn = importlib.util.module_from_spec(spec); spec.loader.exec_module(fn)
+hertz = lambda a, b, d: np.sqrt(a * b / (a + b)) * d ** 1.5
+rl = 0.5 + 5e-10
+f = np.array([hertz(rl, rl, 1e-9)] * 186 + [hertz(0.3, rl, 0.3 + rl - 0.75), hertz(0.3, 0.21, 0.01)])
+x = f / f.mean()
+got = fn.measures("lattice.h5")
+want = {"C": 188, "cv": x.std(), "strong": 2 / 188, "strong_share": x[x > 1].sum() / x.sum(), "max": x.max()}
+for k, v in want.items():
+    assert abs(got[k] - v) <= 1e-9 * max(1.0, abs(v)), (k, got[k], v)
+print("force_network: the constructed forces' spread and strong network")
 PY
 "$exe" "$src/inputs/demo.toml" --set sample.particles=400 --set stage.1.max_inertial_number=0.2 \
   --set stage.2.max_steps=3000 --set stage.3.max_steps=1 --set output.checkpoint=0 --set output.snapshot=0 \
