@@ -151,6 +151,17 @@ std::string expect_load_error(const std::string& path, std::int64_t expected = -
   return "";
 }
 
+//! The content_checksum attribute of a checkpoint file, read with the C API.
+long long stored_checksum(const std::string& path) {
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t a = H5Aopen(f, "content_checksum", H5P_DEFAULT);
+  long long value = 0;
+  H5Aread(a, H5T_NATIVE_LLONG, &value);
+  H5Aclose(a);
+  H5Fclose(f);
+  return value;
+}
+
 }  // namespace
 
 TEST(Checkpoint, RestartContinuesBitwiseIntoAFreshSimulation) {
@@ -188,16 +199,7 @@ TEST(Checkpoint, StreamedInSmallBlocksTheFileHoldsTheSameDataAndContinuesBitwise
   const std::string blocks = checkpoint_after_half(small);
   app::set_checkpoint_block_rows(before);
 
-  const auto checksum = [](const std::string& path) {
-    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    const hid_t a = H5Aopen(f, "content_checksum", H5P_DEFAULT);
-    long long value = 0;
-    H5Aread(a, H5T_NATIVE_LLONG, &value);
-    H5Aclose(a);
-    H5Fclose(f);
-    return value;
-  };
-  EXPECT_EQ(checksum(whole), checksum(blocks));
+  EXPECT_EQ(stored_checksum(whole), stored_checksum(blocks));
   const app::Checkpoint a = app::load_checkpoint(whole), b = app::load_checkpoint(blocks);
   ASSERT_GT(a.list.pairs(), 7 * 3) << "too few slots to cross blocks";
   const HostParticles pa = a.state.particles.copy_to_host(), pb = b.state.particles.copy_to_host();
@@ -277,15 +279,7 @@ TEST(Checkpoint, FormatThreeFilesWithTheirChecksumOrderStillLoad) {
   ASSERT_EQ(app::kCheckpointFormatVersion, 4);
   const long long v4 = fnv(good, true), v3 = fnv(good, false);
   ASSERT_NE(v3, v4) << "the records must be non-empty for the two orders to differ";
-  {  // the file as written: format 4, its own hash
-    const hid_t f = H5Fopen(good.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    const hid_t a = H5Aopen(f, "content_checksum", H5P_DEFAULT);
-    long long stored = 0;
-    H5Aread(a, H5T_NATIVE_LLONG, &stored);
-    H5Aclose(a);
-    H5Fclose(f);
-    EXPECT_EQ(stored, v4);
-  }
+  EXPECT_EQ(stored_checksum(good), v4);  // the file as written: format 4, its own hash
   const std::string three = relabel("three.h5", 3, v3);
   GasRun resumed = resume_from(three);
   resumed.sim->run(kHalf);
