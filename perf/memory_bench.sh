@@ -14,7 +14,11 @@
 # cloud; 20 steps and a checkpoint). LAMMPS (LMP=1, the default): the same file, Hertz-Mindlin with
 # history, `neighbor multi` with 3 collections, STEPS steps and write_restart, on 1 and 2 ranks; its
 # peak from GNU time (the largest rank's resident set). Prints a table; writes OUT_DIR/memory.csv
-# (code,case,ranks,threads,particles,peak_rank_bytes,peak_total_bytes,bytes_per_particle).
+# (code,case,ranks,threads,particles,peak_rank_bytes,peak_total_bytes,bytes_per_particle,
+# node_peak_bytes). On 2 ranks the ranks need not peak at once: node_peak_bytes is the largest
+# sum of both ranks' resident sets over time (perf/rss_sampler.py, every 20 ms), for both codes;
+# peak_total_bytes is polydem's sum of the ranks' own marks (an upper bound of it) and LAMMPS's
+# largest rank times 2.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 build=$(cd "${1:-$here/../build}" && pwd)
@@ -83,21 +87,37 @@ thermo = 20
 checkpoint = 20
 DECK
 
-echo "code,case,ranks,threads,particles,peak_rank_bytes,peak_total_bytes,bytes_per_particle" > memory.csv
-polydem_row() {  # case ranks threads log
+echo "code,case,ranks,threads,particles,peak_rank_bytes,peak_total_bytes,bytes_per_particle,node_peak_bytes" > memory.csv
+# The node's peak of a multi-rank run: perf/rss_sampler.py over the processes named $1 whose
+# command line holds $2, while the rest of the arguments run.
+sampled() {  # name match command...
+  local name=$1 match=$2; shift 2
+  "$py" "$here/rss_sampler.py" "$name" "$match" "$out/node_peak.txt" 0.02 &
+  local sampler=$!
+  sleep 0.3
+  local status=0
+  "$@" || status=$?
+  kill "$sampler"; wait "$sampler" || true
+  return $status
+}
+node_peak() { sed -n 's/.*peak_sum_bytes=\([0-9]*\).*/\1/p' "$out/node_peak.txt" 2>/dev/null; }
+polydem_row() {  # case ranks threads log node_peak
   local line; line=$(grep -m1 '  memory:' "$4") || { echo "polydem $1: no memory line (see $4)" >&2; exit 1; }
   get() { echo "$line" | tr ' ' '\n' | awk -F= -v k="$1" '$1 == k {print $2}'; }
-  echo "polydem,$1,$2,$3,$n,$(get peak_rank_bytes),$(get peak_total_bytes),$(get bytes_per_particle)" >> memory.csv
+  echo "polydem,$1,$2,$3,$n,$(get peak_rank_bytes),$(get peak_total_bytes),$(get bytes_per_particle),${5:-}" >> memory.csv
 }
 run_polydem() {  # case ranks threads deck [args...]
   local case=$1 ranks=$2 threads=$3 deck=$4; shift 4
-  local log=$out/polydem.$case.log
+  local log=$out/polydem.$case.$ranks.$threads.log node=""
   if [ "$ranks" = 1 ]; then
     "$exe" "$deck" --threads "$threads" "$@" > "$log" 2>&1
   else
-    OMP_NUM_THREADS=$threads "${mpi[@]}" -np "$ranks" "$exe" "$deck" --threads "$threads" "$@" > "$log" 2>&1
+    rm -f "$out/node_peak.txt"
+    OMP_NUM_THREADS=$threads sampled polydem "$out/$deck" "${mpi[@]}" -np "$ranks" "$exe" "$out/$deck" \
+      --threads "$threads" "$@" > "$log" 2>&1
+    node=$(node_peak)
   fi
-  polydem_row "$case" "$ranks" "$threads" "$log"
+  polydem_row "$case" "$ranks" "$threads" "$log" "$node"
 }
 run_polydem file 1 1 file.toml --overwrite --set output.directory='"run_1x1"'
 run_polydem file 1 2 file.toml --overwrite --set output.directory='"run_1x2"'
@@ -130,11 +150,13 @@ run $steps
 write_restart lammps.restart
 LMP
   for np in 1 2; do
-    /usr/bin/time -f "%M" -o "lammps.np$np.maxrss" "${mpi[@]}" -np "$np" lmp -in lammps.in -log "lammps.np$np.log" \
-      -screen none < /dev/null > /dev/null 2>&1
+    rm -f "$out/node_peak.txt"
+    sampled lmp "$out/lammps.in" /usr/bin/time -f "%M" -o "lammps.np$np.maxrss" "${mpi[@]}" -np "$np" \
+      lmp -in "$out/lammps.in" -log "lammps.np$np.log" -screen none < /dev/null > /dev/null 2>&1
     # GNU time on mpirun: the largest resident set among the processes it waited for (a rank).
     kib=$(cat "lammps.np$np.maxrss")
-    "$py" -c "b=$kib*1024; print('lammps,file,$np,1,$n,%.6g,%.6g,%.6g' % (b, b*$np, b*$np/$n))" >> memory.csv
+    node=""; [ "$np" = 1 ] || node=$(node_peak)
+    "$py" -c "b=$kib*1024; print('lammps,file,$np,1,$n,%.6g,%.6g,%.6g,$node' % (b, b*$np, b*$np/$n))" >> memory.csv
   done
   rm -f lammps.restart
 fi
@@ -143,9 +165,10 @@ rm -f run_*/checkpoint_*.h5 run_*/final.data run_*/initial.data
 "$py" - memory.csv <<'PY'
 import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
-print("| code | case | ranks x threads | N | peak, largest rank (MB) | peak, all ranks (MB) | bytes per particle |")
-print("|---|---|---|---|---|---|---|")
+print("| code | case | ranks x threads | N | peak, largest rank (MB) | peak, all ranks (MB) | bytes per particle | node peak, sampled (bytes per particle) |")
+print("|---|---|---|---|---|---|---|---|")
 for r in rows:
-    print("| %s | %s | %s x %s | %s | %.0f | %.0f | %.0f |" % (r["code"], r["case"], r["ranks"], r["threads"], r["particles"],
-          float(r["peak_rank_bytes"]) / 1e6, float(r["peak_total_bytes"]) / 1e6, float(r["bytes_per_particle"])))
+    node = "%.0f" % (float(r["node_peak_bytes"]) / float(r["particles"])) if r["node_peak_bytes"] else "-"
+    print("| %s | %s | %s x %s | %s | %.0f | %.0f | %.0f | %s |" % (r["code"], r["case"], r["ranks"], r["threads"], r["particles"],
+          float(r["peak_rank_bytes"]) / 1e6, float(r["peak_total_bytes"]) / 1e6, float(r["bytes_per_particle"]), node))
 PY

@@ -7,6 +7,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -220,6 +221,39 @@ TEST(Domain, HostStagedMessagesGiveTheDirectOnesBits) {
   for (const auto& [id, row] : final_state[0])
     differing += std::memcmp(row.data(), final_state[1].at(id).data(), sizeof(row)) != 0;
   EXPECT_EQ(app::max_over_ranks(MPI_COMM_WORLD, static_cast<double>(differing)), 0.0);
+}
+
+TEST(Domain, PerStepMessagesAndBytesAreTheGhostsTheyCarry) {
+  // The comm split of the timing report (driver's `comm:` line) counts, per forward and reverse
+  // exchange, one message per stage and the values of the particles it carries: 9 doubles for
+  // each particle sent forward, 6 for each ghost sent back. Checked against the ghost counts and
+  // send lists the exchange reports, and the split's seconds against the calls' wall time.
+  const Packing packing = ratio10_packing();
+  TestRun run = make_run(packing.sample.particles, packing.sample.box, packing.dt, packing.skin, true);
+  run.simulation->setup();
+  Particles& particles = run.simulation->state().particles;
+  const comm::ExchangeStats before = run.exchange->stats();
+  constexpr int kCalls = 7;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < kCalls; ++k) {
+    run.exchange->forward(particles);
+    run.exchange->reverse_forces(particles);
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const comm::ExchangeStats& after = run.exchange->stats();
+  const long long stages = after.stages, ghosts = particles.ghosts();
+  if (world_size() > 1) {
+    EXPECT_GT(stages, 0);
+    EXPECT_GT(ghosts, 0);
+  }
+  EXPECT_EQ(after.step_messages - before.step_messages, 2LL * kCalls * stages);
+  EXPECT_EQ(after.step_bytes - before.step_bytes, kCalls * (after.forward_bytes + 8LL * 6 * ghosts));
+  EXPECT_EQ(after.forward_bytes % (8 * 9), 0);
+  const double split = (after.pack_seconds - before.pack_seconds) + (after.transfer_seconds - before.transfer_seconds) +
+                       (after.unpack_seconds - before.unpack_seconds);
+  EXPECT_GE(split, 0.0);
+  EXPECT_LE(split, wall);
+  if (world_size() > 1) EXPECT_GT(after.transfer_seconds - before.transfer_seconds, 0.0);
 }
 
 namespace {

@@ -84,6 +84,34 @@ void print_time_split(double seconds, const PhaseTimes& before, const PhaseTimes
                 phases[3], 100 * phases[3] / seconds);
 }
 
+//! Where the stage's communication went (several ranks): the per-step forward and reverse
+//! exchanges split into packing, MPI and unpacking (each the largest over the ranks, the MPI time
+//! also the smallest: a rank ahead of its partner waits in MPI, so largest minus smallest bounds
+//! the wait from below); the rest of the comm phase is the rebuilds' migration and borders.
+//! Messages and bytes are per step and rank, averaged over the ranks; the force pass's largest
+//! and smallest time over the ranks show the imbalance a rank waits for. A fixed key=value line.
+void print_comm_split(const PhaseTimes& before, const PhaseTimes& after, const comm::ExchangeStats& from,
+                      const comm::ExchangeStats& to, std::int64_t steps, int ranks) {
+  if (ranks < 2 || steps <= 0) return;
+  const double pack = to.pack_seconds - from.pack_seconds, transfer = to.transfer_seconds - from.transfer_seconds,
+               unpack = to.unpack_seconds - from.unpack_seconds;
+  double largest[4] = {pack, transfer, unpack, std::max(0.0, (after.comm - before.comm) - pack - transfer - unpack)};
+  double smallest[2] = {transfer, after.force - before.force};
+  double largest_force = smallest[1];
+  double per_step[3] = {static_cast<double>(to.step_messages - from.step_messages),
+                        static_cast<double>(to.step_bytes - from.step_bytes), static_cast<double>(to.ghosts)};
+  MPI_Allreduce(MPI_IN_PLACE, largest, 4, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, smallest, 2, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, &largest_force, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, per_step, 3, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  const double rank_steps = static_cast<double>(steps) * ranks;
+  std::printf("  comm: pack=%.6g transfer=%.6g transfer_smallest_rank=%.6g unpack=%.6g rebuild_exchanges=%.6g "
+              "messages_per_step=%.6g bytes_per_step=%.6g ghosts_per_rank=%.6g force_largest_rank=%.6g "
+              "force_smallest_rank=%.6g (per rank; seconds of the stage, largest rank unless named)\n",
+              largest[0], largest[1], smallest[0], largest[2], largest[3], per_step[0] / rank_steps,
+              per_step[1] / rank_steps, per_step[2] / ranks, largest_force, smallest[1]);
+}
+
 //! The run's peak resident memory (getrusage: the high-water mark of the whole process, sample
 //! generation, checkpoints and final.data included), the largest rank's and all ranks' together,
 //! and per particle. A fixed key=value line that perf/ scripts parse.
@@ -954,12 +982,15 @@ bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed
   }
   const std::int64_t remaining = stage.steps - (simulation.state().step - at.first_step);
   const PhaseTimes before = contacts->phase_times();
+  const comm::ExchangeStats exchange_before = contacts->exchange()->stats();
   const double servo_before = loading.command_seconds();
   FencedClock stage_clock;
   const std::int64_t taken = simulation.run(remaining);
   clear_progress_line();
   print_time_split(stage_clock.lap(), before, contacts->phase_times(), taken, simulation.state(),
                    loading.module() ? loading.command_seconds() - servo_before : -1.0);
+  print_comm_split(before, contacts->phase_times(), exchange_before, contacts->exchange()->stats(), taken,
+                   contacts->exchange()->decomposition().ranks());
   summary.steps += taken;
   if (outputs.series) outputs.series->write();
   const bool out_of_time = loading.triaxial && loading.triaxial->out_of_time();

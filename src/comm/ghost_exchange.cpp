@@ -1,5 +1,7 @@
 #include "comm/ghost_exchange.hpp"
 
+#include "core/fenced_clock.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -425,6 +427,7 @@ void GhostExchange::exchange_borders(Particles& particles, const PeriodicBox& bo
 
 void GhostExchange::forward(Particles& particles) {
   const Particles p = particles;
+  FencedClock clock;
   for (std::size_t k = 0; k < stages_.size(); ++k) {
     const Stage& stage = stages_[k];
     const IntView index = stage.send_index;
@@ -438,8 +441,12 @@ void GhostExchange::forward(Particles& particles) {
             out(kForwardValues * m + 6 + d) = p.angular_velocity(i, d);
           }
         });
+    stats_.pack_seconds += clock.lap();
     sendrecv_known(stage.send_to, stage.receive_from, out, kForwardValues * stage.send_count, in,
                    kForwardValues * stage.count, 400 + static_cast<int>(k));
+    stats_.transfer_seconds += clock.lap();
+    ++stats_.step_messages;
+    stats_.step_bytes += 8LL * kForwardValues * stage.send_count;
     const int first = stage.first;
     Kokkos::parallel_for(
         "comm::forward_unpack", Kokkos::RangePolicy<ExecSpace>(0, stage.count), KOKKOS_LAMBDA(const int m) {
@@ -449,11 +456,13 @@ void GhostExchange::forward(Particles& particles) {
             p.angular_velocity(first + m, d) = in(kForwardValues * m + 6 + d);
           }
         });
+    stats_.unpack_seconds += clock.lap();
   }
 }
 
 void GhostExchange::reverse_forces(Particles& particles) {
   const Particles p = particles;
+  FencedClock clock;
   for (std::size_t k = stages_.size(); k-- > 0;) {
     const Stage& stage = stages_[k];
     const IntView index = stage.send_index;
@@ -467,8 +476,12 @@ void GhostExchange::reverse_forces(Particles& particles) {
             out(kReverseValues * m + 3 + d) = p.torque(first + m, d);
           }
         });
+    stats_.pack_seconds += clock.lap();
     sendrecv_known(stage.receive_from, stage.send_to, out, kReverseValues * stage.count, in,
                    kReverseValues * stage.send_count, 500 + static_cast<int>(k));
+    stats_.transfer_seconds += clock.lap();
+    ++stats_.step_messages;
+    stats_.step_bytes += 8LL * kReverseValues * stage.count;
     Kokkos::parallel_for(
         "comm::reverse_unpack", Kokkos::RangePolicy<ExecSpace>(0, stage.send_count), KOKKOS_LAMBDA(const int m) {
           const int i = index(m);  // once per stage: no two threads add into the same particle
@@ -477,6 +490,7 @@ void GhostExchange::reverse_forces(Particles& particles) {
             p.torque(i, d) += in(kReverseValues * m + 3 + d);
           }
         });
+    stats_.unpack_seconds += clock.lap();
   }
 }
 

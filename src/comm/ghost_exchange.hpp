@@ -66,6 +66,15 @@ struct ExchangeStats {
   long long forward_bytes = 0;      //!< bytes this rank sends per forward communication
   long long migrations = 0;         //!< migrate() calls
   long long staged_messages = 0;    //!< messages MPI got as host copies (see force_host_staging)
+  //! Where the per-step communication (forward() and reverse_forces()) spends its time, summed
+  //! over the run (fenced wall-clock seconds), and what it sends. "transfer" is the time in MPI:
+  //! the copy and the wait for the partner rank, which a rank ahead of its partner spends waiting
+  //! (the ranks' largest minus smallest transfer time bounds that wait from below).
+  double pack_seconds = 0.0;        //!< filling the send buffers
+  double transfer_seconds = 0.0;    //!< in MPI_Sendrecv
+  double unpack_seconds = 0.0;      //!< received values into the ghosts, or added into their owners
+  long long step_messages = 0;      //!< forward and reverse messages this rank sent
+  long long step_bytes = 0;         //!< their payload, bytes
 };
 
 class GhostExchange {
