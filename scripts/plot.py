@@ -30,11 +30,18 @@ Values are normalised by those of the group's reference run: as in the paper, th
 is nearest 1e-3 (--reference VALUE picks another I_dmax; --reference smallest the quasi-static
 end).  Figures: 9 eta, 10 phi, 11 Z_mech, 14 f_NR (normalised and raw), against I_dmax; 15 eta
 against I_d50 and I_dbar; log I axes.  Also writes series.csv, the table behind the figures.
+Seeds: groups labelled "NAME seed K" (one per seed of one sample, e.g. --label "A5 seed 2") are
+drawn as one curve, NAME, through the mean over the seeds at each I_dmax (to 2 significant
+digits), with bars of 1 standard deviation over the seeds (n - 1): the sample-to-sample scatter
+the paper's bars show.  series.csv keeps a row per seed's run; series_seeds.csv gives the curve
+(series, i_dmax, seeds, then NAME_mean and NAME_sd for every quantity, raw and normalised).
 """
 import argparse
 import csv
 import glob
 import os
+import re
+import statistics
 import sys
 
 try:
@@ -333,6 +340,68 @@ def default_label(run_dirs, k):
     return f"series {k + 1}"
 
 
+SEED_LABEL = re.compile(r"(.*\S)\s+seed\s+(\d+)")
+
+
+def merge_seeds(curves):
+    """The curves to draw: those labelled "NAME seed K" merged into one curve per NAME, whose
+    point at each I_dmax (2 significant digits) holds the mean over the seeds of every value and,
+    as its error bar, their standard deviation (n - 1; nan for one seed)."""
+    out, seeds = [], {}
+    for label, points, ref in curves:
+        m = SEED_LABEL.fullmatch(label)
+        if m is None:
+            out.append((label, points, ref))
+        else:
+            if m.group(1) not in seeds:
+                seeds[m.group(1)] = []
+                out.append((m.group(1), None, None))  # placeholder, in the order first seen
+            seeds[m.group(1)].append(points)
+    merged = []
+    for label, points, ref in out:
+        if points is not None:
+            merged.append((label, points, ref))
+            continue
+        at = {}
+        for seed_points in seeds[label]:
+            for p in seed_points:
+                at.setdefault(float(f"{p['i_dmax']:.2g}"), []).append(p)
+        curve = []
+        for _, same in sorted(at.items()):
+            q = {"run": f"{len(same)} seeds", "seeds": len(same)}
+            for c in list(INERTIAL):
+                q[c] = statistics.fmean(p[c] for p in same)
+            for column in SERIES_QUANTITIES:
+                for suffix in ("", "_norm"):
+                    values = [p[column + suffix] for p in same]
+                    q[column + suffix] = statistics.fmean(values)
+                    q[column + suffix + "_sd"] = statistics.stdev(values) if len(values) > 1 else float("nan")
+            curve.append(q)
+        print(f"plot.py: series {label!r}: {len(seeds[label])} seeds drawn as their mean, "
+              "bars 1 sd over the seeds")
+        merged.append((f"{label} ({len(seeds[label])} seeds)", curve, None))
+    return merged
+
+
+def write_seed_table(drawn, path, written):
+    with open(path, "w", newline="") as f:
+        out = csv.writer(f)
+        head = ["series", "i_dmax", "seeds"]
+        for column, (_, name) in SERIES_QUANTITIES.items():
+            head += [name + "_mean", name + "_sd", name + "_normalised_mean", name + "_normalised_sd"]
+        out.writerow(head)
+        for label, points, _ in drawn:
+            for p in points:
+                if "seeds" not in p:
+                    continue
+                row = [label, f"{p['i_dmax']:.6g}", p["seeds"]]
+                for column in SERIES_QUANTITIES:
+                    row += [f"{p[column]:.6g}", f"{p[column + '_sd']:.6g}", f"{p[column + '_norm']:.6g}",
+                            f"{p[column + '_norm_sd']:.6g}"]
+                out.writerow(row)
+    written.append(path)
+
+
 def plot_series(groups, labels, out_dir, strain, window, reference, written):
     """groups: lists of run directories; each group becomes one curve.  Returns an exit status."""
     curves = []
@@ -370,6 +439,9 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
         curves.append((label, points, ref))
     if not curves:
         return 1
+    drawn = merge_seeds(curves)
+    if len(drawn) != len(curves):
+        write_seed_table(drawn, os.path.join(out_dir, "series_seeds.csv"), written)
 
     table = os.path.join(out_dir, "series.csv")
     with open(table, "w", newline="") as f:
@@ -403,7 +475,7 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
     labels_given = any(not label.startswith("series ") for label, _, _ in curves)
 
     def draw(ax, x_column, column, normalised):
-        for label, points, ref in curves:
+        for label, points, ref in drawn:
             x = [p[x_column] for p in points]
             y = [p[column + "_norm"] if normalised else p[column] for p in points]
             err = [p[column + ("_norm_sd" if normalised else "_sd")] for p in points]

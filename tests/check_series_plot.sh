@@ -54,6 +54,44 @@ done
 table=$("$python" "$(dirname "$plot")/series_table.py" "$work/plots/series.csv")
 [ "$(echo "$table" | grep -c '^| \(A5\|B20\) |')" = 6 ] || { echo "$table"; echo "check_series_plot.sh: FAIL: table rows"; exit 1; }
 echo "$table" | grep -q '| 0.600 ± 0.0005 | 1.000 ± 0.0008 |' || { echo "$table"; echo "check_series_plot.sh: FAIL: table values"; exit 1; }
+# Seeds: groups labelled "X seed K" are drawn as one curve through their mean, bars 1 sd over the
+# seeds, tabled in series_seeds.csv. The two synthetic samples as two "seeds" of X: by the model
+# of series_runs.py (eta = 0.60 + slope log10(I / 1e-3), slopes 0.02 and 0.05), at I = 1e-2 the
+# mean is 0.635 and the sd 0.03 / sqrt(2) = 0.0212; normalised, (1.0333 + 1.0833) / 2 = 1.0583.
+"$python" "$plot" --series "$r"/A5/I_1e-0{2,3,4} --label "X seed 1" --series "$r"/B20/I_1e-0{2,3,4} --label "X seed 2" \
+                  --out "$work/plots_seeds" | tee "$work/plot_seeds.log"
+check_pngs "$work/plot_seeds.log" 5
+grep -q "series 'X': 2 seeds drawn as their mean" "$work/plot_seeds.log" || { echo "check_series_plot.sh: FAIL: no seed message"; exit 1; }
+"$python" - "$work/plots_seeds/series_seeds.csv" <<'PY' || { echo "check_series_plot.sh: FAIL: series_seeds.csv"; exit 1; }
+import csv, sys
+rows = {round(float(r["i_dmax"]), 6): r for r in csv.DictReader(open(sys.argv[1]))}
+assert sorted(rows) == [0.0001, 0.001, 0.01], rows.keys()
+r = rows[0.01]
+assert r["series"] == "X (2 seeds)" and r["seeds"] == "2", r
+for key, want, tol in (("eta_mean", 0.635, 1e-3), ("eta_sd", 0.0212, 1e-3), ("eta_normalised_mean", 1.0583, 2e-3),
+                       ("phi_mean", 0.66 - 0.005 * 1.75, 1e-3)):
+    assert abs(float(r[key]) - want) < tol, (key, r[key], want)
+assert abs(float(rows[0.001]["eta_sd"])) < 1e-3, rows[0.001]["eta_sd"]
+print("series_seeds.csv: the seeds' mean and sd of the model")
+PY
+
+# --seeds: three seeds of one sample at two I, written by hand; mean and sd (n - 1) by hand:
+# eta 0.70, 0.72, 0.74 -> 0.720 +- 0.02; f_NR 0.50, 0.52, 0.51 -> 0.510 +- 0.01.
+{
+  echo "series,run,reference,eps_1,i_dmax,i_d50,i_dbar,eta,eta_normalised,phi,phi_normalised,z_mech,z_mech_normalised,f_nr,f_nr_normalised"
+  echo "S seed 1,a,1,0.02,0.001,0.0005,0.0006,0.70,1,0.66,1,4.7,1,0.50,1"
+  echo "S seed 2,b,1,0.02,0.00100004,0.0005,0.0006,0.72,1,0.66,1,4.7,1,0.52,1"
+  echo "S seed 3,c,1,0.02,0.000999,0.0005,0.0006,0.74,1,0.66,1,4.7,1,0.51,1"
+  echo "S seed 1,d,0,0.02,0.005,0.0025,0.003,0.77,1.1,0.66,0.999,4.6,0.98,0.48,0.96"
+  echo "S seed 2,e,0,0.02,0.005,0.0025,0.003,0.77,1.07,0.66,0.999,4.6,0.98,0.48,0.92"
+  echo "T,f,1,0.02,0.001,0.0005,0.0006,0.9,1,0.7,1,4.5,1,0.4,1"
+} > "$work/seeds.csv"
+seeds=$("$python" "$(dirname "$plot")/series_table.py" --seeds "$work/seeds.csv")
+echo "$seeds"
+echo "$seeds" | grep -q '^| S | 1e-03 | 3 | 0.720 ± 0.02 | 1.000 ± 0 | 1.0000 ± 0 | 1.000 ± 0 | 0.510 ± 0.01 |$' \
+  || { echo "check_series_plot.sh: FAIL: --seeds row at 1e-3"; exit 1; }
+echo "$seeds" | grep -q '^| S | 5e-03 | 2 | 0.770 ± 0 | 1.085 ± 0.02 |' || { echo "check_series_plot.sh: FAIL: --seeds row at 5e-3"; exit 1; }
+[ "$(echo "$seeds" | grep -c '^| T ')" = 0 ] || { echo "check_series_plot.sh: FAIL: a series with no seed grouped"; exit 1; }
 
 "$python" "$plot" --series "$r"/A5/I_1e-0{2,3,4} --series "$r"/B20/I_1e-0{2,3,4} --reference smallest \
                   --window 0 --strain 0.01 --out "$work/plots_smallest" | tee "$work/plot_smallest.log"
