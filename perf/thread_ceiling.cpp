@@ -8,7 +8,8 @@
 //            ratio of the 1- and T-thread times is the cores' own scaling);
 //   dram:    the STREAM triad a = b + 3 c over 3 x 160 MB (main-memory bandwidth, GB/s);
 //   cache:   x = y + 3 z (+ 1e-300 x, so that no sweep can be dropped) on 1.5 MB per thread,
-//            20 000 times (L2-resident; GB/s of the four streams over all threads).
+//            20 000 times (cache-resident: over the 1 MB L2 of a core, well inside the shared
+//            32 MB L3 of this machine; GB/s of the four streams over all threads).
 // Prints one line per round: "threads T compute_s S dram_GBps B cache_GBps C".
 #include <Kokkos_Core.hpp>
 
@@ -58,7 +59,7 @@ int main(int argc, char** argv) {
             "dram_triad", Kokkos::RangePolicy<Host>(0, n), [=](const long i) { a(i) = b(i) + 3.0 * c(i); });
       const double dram = 10.0 * 3.0 * 8.0 * static_cast<double>(n) / seconds_since(t0) / 1e9;
       t0 = std::chrono::steady_clock::now();
-      // One index per thread: each thread sweeps its own 1.5 MB, so the data stay in its L2.
+      // One index per thread: each thread sweeps its own 1.5 MB, so the data stay in the caches.
       Kokkos::parallel_for(
           "cache_triad", Kokkos::RangePolicy<Host, Kokkos::Schedule<Kokkos::Static>>(0, threads), [=](const int t) {
             const long lo = long(t) * block, hi = lo + block;
