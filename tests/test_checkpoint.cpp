@@ -18,6 +18,8 @@
 #include <numeric>
 #include <random>
 #include <thread>
+#include <tuple>
+#include <algorithm>
 
 #include "packing_fixture.hpp"
 #include "io/checkpoint.hpp"
@@ -224,12 +226,45 @@ TEST(Checkpoint, StreamedInSmallBlocksTheFileHoldsTheSameDataAndContinuesBitwise
   fs::remove_all(small);
 }
 
-// Format 4 hashes the pair records and rank runs first (the order the streaming writer sends
-// them); format 3 hashed them last, and its files (the prepared samples of earlier runs) still
-// load. Reference: FNV-1a recomputed here with the C API over the raw datasets, in each order:
-// a file relabelled 3 with the format-3 hash loads and continues bitwise; the same hash under the
-// label 4 is refused, as is the format-4 hash under the label 3.
-TEST(Checkpoint, FormatThreeFilesWithTheirChecksumOrderStillLoad) {
+// Format 5 stores the tangential history once, as the pair records with their slots. Against the
+// live run: the history a loaded file puts back is the run's own, slot by slot, bitwise.
+TEST(Checkpoint, TheHistoryComesBackFromTheRecordsSlotBySlotBitwise) {
+  const fs::path dir = fresh_directory("checkpoint_history_records");
+  GasRun r = start_gas();
+  r.sim->run(kHalf);
+  const auto live = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), r.contacts->forces().tangential_history());
+  std::size_t nonzero = 0;
+  for (std::size_t s = 0; s < live.extent(0); ++s) nonzero += live(s, 0) != 0.0 || live(s, 1) != 0.0 || live(s, 2) != 0.0;
+  ASSERT_GT(nonzero, 10u) << "too few contacts with a history";
+  app::CheckpointWriter writer(dir.string(), 1, MPI_COMM_SELF);
+  const std::string path = writer.write(r.sim->state(), *r.contacts);
+  const app::Checkpoint c = app::load_checkpoint(path);
+  EXPECT_EQ(c.format_version, 5);
+  EXPECT_EQ(c.record_slot.size(), nonzero);
+  ASSERT_EQ(c.record_rank_counts, std::vector<std::int64_t>{static_cast<std::int64_t>(nonzero)});
+  const auto back = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), c.tangential_history);
+  ASSERT_EQ(back.extent(0), live.extent(0));
+  // Equal as numbers in every slot, so bitwise wherever non-zero. A history that is zero in every
+  // component is no record (history_records) and comes back +0 where the run may have held -0,
+  // as after every list rebuild.
+  std::size_t differing = 0;
+  for (std::size_t s = 0; s < live.extent(0); ++s)
+    for (int d = 0; d < 3; ++d) differing += !(back(s, d) == live(s, d));
+  EXPECT_EQ(differing, 0u);
+  // Both orientations occur (the slot's row is the carrier, or the partner), so the sign is tested.
+  const auto negative = std::count_if(c.record_slot.begin(), c.record_slot.end(), [](int s) { return s < 0; });
+  EXPECT_GT(negative, 0);
+  EXPECT_LT(static_cast<std::size_t>(negative), c.record_slot.size());
+  fs::remove_all(dir);
+}
+
+// Older files still load and continue bitwise: format 4 (the history also per slot, in
+// /neighbor/tangential_history; no /records/slot, rank_counts; the content checksum over the
+// records and rank runs first) and format 3 (the same, hashed last). Each is made here from a
+// format-5 file with the C API: the per-slot history rebuilt from the records by hand, the two
+// new datasets deleted, FNV-1a recomputed over the raw datasets in the format's order. The
+// same files with the other format's hash are refused.
+TEST(Checkpoint, FormatTwoThreeAndFourFilesWithTheirLayoutAndChecksumOrderStillLoad) {
   const fs::path dir = fresh_directory("checkpoint_format3");
   const std::string good = checkpoint_after_half(dir);
   const auto bytes_of = [](hid_t f, const char* name) {
@@ -242,19 +277,27 @@ TEST(Checkpoint, FormatThreeFilesWithTheirChecksumOrderStillLoad) {
     H5Dclose(d);
     return out;
   };
-  const std::vector<std::string> particle_order = {
-      "/particles/id", "/particles/position", "/particles/velocity", "/particles/angular_velocity",
-      "/particles/force", "/particles/torque", "/particles/radius", "/particles/mass", "/particles/inertia",
-      "/particles/level", "/particles/flags", "/neighbor/offsets", "/neighbor/neighbors",
-      "/neighbor/tangential_history", "/rebuild/reference_position", "/particles/rank_counts",
-      "/neighbor/rank_levels"};
-  const std::vector<std::string> records_order = {"/records/carrier", "/records/partner", "/records/value",
-                                                  "/rank_local/sizes", "/rank_local/ints", "/rank_local/reals"};
-  const auto fnv = [&](const std::string& path, bool records_first) {
+  const auto particle_order = [](bool history) {
+    std::vector<std::string> order = {
+        "/particles/id", "/particles/position", "/particles/velocity", "/particles/angular_velocity",
+        "/particles/force", "/particles/torque", "/particles/radius", "/particles/mass", "/particles/inertia",
+        "/particles/level", "/particles/flags", "/neighbor/offsets", "/neighbor/neighbors"};
+    if (history) order.push_back("/neighbor/tangential_history");
+    for (const char* name : {"/rebuild/reference_position", "/particles/rank_counts", "/neighbor/rank_levels"})
+      order.push_back(name);
+    return order;
+  };
+  const auto records_order = [](bool slots) {
+    std::vector<std::string> order = {"/records/carrier", "/records/partner", "/records/value"};
+    if (slots) order.insert(order.end(), {"/records/slot", "/records/rank_counts"});
+    for (const char* name : {"/rank_local/sizes", "/rank_local/ints", "/rank_local/reals"}) order.push_back(name);
+    return order;
+  };
+  const auto fnv = [&](const std::string& path, long long version) {
     const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     std::uint64_t hash = 1469598103934665603ULL;
-    std::vector<std::string> order = records_first ? records_order : particle_order;
-    const std::vector<std::string>& rest = records_first ? particle_order : records_order;
+    std::vector<std::string> order = version >= 4 ? records_order(version >= 5) : particle_order(true);
+    const std::vector<std::string> rest = version >= 4 ? particle_order(version < 5) : records_order(false);
     order.insert(order.end(), rest.begin(), rest.end());
     for (const std::string& name : order)
       for (unsigned char b : bytes_of(f, name.c_str())) hash = (hash ^ b) * 1099511628211ULL;
@@ -263,10 +306,45 @@ TEST(Checkpoint, FormatThreeFilesWithTheirChecksumOrderStillLoad) {
     std::memcpy(&out, &hash, sizeof out);
     return out;
   };
+  ASSERT_EQ(app::kCheckpointFormatVersion, 5);
+  EXPECT_EQ(stored_checksum(good), fnv(good, 5));  // the file as written: format 5, its own hash
+
+  // The format-4 layout: the history per slot from the records (value, negated where the slot's
+  // row is the partner: slot -1 - s), the slots and per-rank counts gone.
+  const std::string old_layout = (dir / "old_layout.h5").string();
+  fs::copy_file(good, old_layout);
+  {
+    const hid_t f = H5Fopen(old_layout.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const auto slot_bytes = bytes_of(f, "/records/slot"), value_bytes = bytes_of(f, "/records/value");
+    std::vector<int> slot(slot_bytes.size() / sizeof(int));
+    std::vector<double> value(value_bytes.size() / sizeof(double));
+    std::memcpy(slot.data(), slot_bytes.data(), slot_bytes.size());
+    std::memcpy(value.data(), value_bytes.data(), value_bytes.size());
+    const std::size_t slots = bytes_of(f, "/neighbor/neighbors").size() / sizeof(int);
+    std::vector<double> history(3 * slots, 0.0);
+    for (std::size_t k = 0; k < slot.size(); ++k) {
+      const std::size_t s = static_cast<std::size_t>(slot[k] >= 0 ? slot[k] : -1 - slot[k]);
+      ASSERT_LT(s, slots);
+      for (int d = 0; d < 3; ++d) history[3 * s + d] = slot[k] >= 0 ? value[3 * k + d] : -value[3 * k + d];
+    }
+    ASSERT_GT(slot.size(), 0u) << "the records must be non-empty for the orders to differ";
+    const hsize_t dims[2] = {static_cast<hsize_t>(slots), 3};
+    const hid_t space = H5Screate_simple(2, dims, nullptr);
+    const hid_t d = H5Dcreate2(f, "/neighbor/tangential_history", H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT,
+                               H5P_DEFAULT);
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, history.data());
+    H5Dclose(d);
+    H5Sclose(space);
+    H5Ldelete(f, "/records/slot", H5P_DEFAULT);
+    H5Ldelete(f, "/records/rank_counts", H5P_DEFAULT);
+    H5Fclose(f);
+  }
   const auto relabel = [&](const std::string& name, long long version, long long checksum) {
     const std::string path = (dir / name).string();
-    fs::copy_file(good, path);
+    fs::copy_file(old_layout, path);
     const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    // Format 2 had no /rank_local; a one-rank file's runs are empty, so its hash is format 3's.
+    if (version == 2) H5Ldelete(f, "/rank_local", H5P_DEFAULT);
     for (const auto& [attribute, value] : {std::pair<const char*, long long>{"format_version", version},
                                            std::pair<const char*, long long>{"content_checksum", checksum}}) {
       const hid_t a = H5Aopen(f, attribute, H5P_DEFAULT);
@@ -276,16 +354,19 @@ TEST(Checkpoint, FormatThreeFilesWithTheirChecksumOrderStillLoad) {
     H5Fclose(f);
     return path;
   };
-  ASSERT_EQ(app::kCheckpointFormatVersion, 4);
-  const long long v4 = fnv(good, true), v3 = fnv(good, false);
-  ASSERT_NE(v3, v4) << "the records must be non-empty for the two orders to differ";
-  EXPECT_EQ(stored_checksum(good), v4);  // the file as written: format 4, its own hash
-  const std::string three = relabel("three.h5", 3, v3);
-  GasRun resumed = resume_from(three);
-  resumed.sim->run(kHalf);
-  expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+  const long long v4 = fnv(old_layout, 4), v3 = fnv(old_layout, 3);
+  ASSERT_NE(v3, v4);
+  for (const auto& [name, version, hash] : {std::tuple<const char*, long long, long long>{"four.h5", 4, v4},
+                                            std::tuple<const char*, long long, long long>{"three.h5", 3, v3},
+                                            std::tuple<const char*, long long, long long>{"two.h5", 2, v3}}) {
+    GasRun resumed = resume_from(relabel(name, version, hash));
+    resumed.sim->run(kHalf);
+    expect_bitwise_equal(resumed.sim->state(), uninterrupted());
+  }
   EXPECT_NE(expect_load_error(relabel("four_with_three.h5", 4, v3)).find("checksum mismatch"), std::string::npos);
   EXPECT_NE(expect_load_error(relabel("three_with_four.h5", 3, v4)).find("checksum mismatch"), std::string::npos);
+  // The old layout under the label 5 lacks the slots: refused by name.
+  EXPECT_NE(expect_load_error(relabel("five_old_layout.h5", 5, v4)).find("slot"), std::string::npos);
   fs::remove_all(dir);
 }
 

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 
 #include "run/contact_module.hpp"
@@ -23,6 +24,7 @@
 #include "comm/ghost_exchange.hpp"
 #include "contact_test_rig.hpp"
 #include "io/checkpoint.hpp"
+#include "io/checkpoint_distribute.hpp"
 #include "io/checkpoint_writer.hpp"
 #include "packing_fixture.hpp"
 #include "physics/material.hpp"
@@ -490,6 +492,9 @@ TEST(Domain, CheckpointStreamedFromEveryRankHoldsEveryParticleRecordAndRankRun) 
     for (std::size_t k = 0; k < c.record_carrier.size(); ++k) stored.emplace_back(c.record_carrier[k], c.record_partner[k]);
     std::sort(stored.begin(), stored.end());
     EXPECT_EQ(stored, pairs);
+    ASSERT_EQ(c.record_rank_counts.size(), static_cast<std::size_t>(ranks));
+    for (int r = 0; r < ranks; ++r)
+      EXPECT_EQ(c.record_rank_counts[static_cast<std::size_t>(r)], each[4 * static_cast<std::size_t>(r) + 1]);
     if (ranks > 1) {
       ASSERT_EQ(c.local_sizes.size(), 2 * static_cast<std::size_t>(ranks));
       for (int r = 0; r < ranks; ++r) {
@@ -526,6 +531,48 @@ TEST(Domain, CheckpointStreamedFromEveryRankHoldsEveryParticleRecordAndRankRun) 
   EXPECT_EQ(loaded[0].local_ints, loaded[1].local_ints);
   EXPECT_EQ(loaded[0].local_reals, loaded[1].local_reals);
   std::filesystem::remove_all(dir);
+}
+
+// Format 5 stores the tangential history once, as pair records that name their slot in the
+// writing rank's list. Read back on the writer's decomposition, every rank gets its own list and
+// each slot's history back, equal to the live run's (bitwise where non-zero), without a rebuild.
+TEST(Domain, ARestartOnTheWritersDecompositionPutsEachRanksHistoryBackInItsSlots) {
+  const int rank = world_rank(), ranks = world_size();
+  const Packing p = ratio10_packing();
+  TestRun run = make_run(p.sample.particles, p.sample.box, p.dt, p.skin, true);
+  run.simulation->run(30);
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("polydem_mpi_history_" + std::to_string(ranks));
+  if (rank == 0) std::filesystem::remove_all(dir);
+  MPI_Barrier(MPI_COMM_WORLD);
+  app::CheckpointWriter writer(dir.string(), 1, MPI_COMM_WORLD);
+  const std::string path = writer.write(run.simulation->state(), *run.contacts);
+
+  std::optional<app::Checkpoint> loaded;
+  if (rank == 0) loaded.emplace(app::load_checkpoint(path));
+  comm::Decomposition dec(MPI_COMM_WORLD, {{0, 0, 0}}, p.sample.box);
+  const app::Checkpoint c = ranks == 1 ? std::move(*loaded) : app::distribute_checkpoint(loaded ? &*loaded : nullptr, dec);
+  ASSERT_TRUE(c.has_list());
+  const neighbor::NeighborList& list = run.contacts->forces().list();
+  ASSERT_EQ(c.list.count, list.count);
+  ASSERT_EQ(c.list.pairs(), list.pairs());
+  const auto live = Kokkos::create_mirror_view_and_copy(HostSpace(), run.contacts->forces().tangential_history());
+  const auto back = Kokkos::create_mirror_view_and_copy(HostSpace(), c.tangential_history);
+  const auto live_neighbors = Kokkos::create_mirror_view_and_copy(HostSpace(), list.neighbors);
+  const auto back_neighbors = Kokkos::create_mirror_view_and_copy(HostSpace(), c.list.neighbors);
+  ASSERT_EQ(back.extent(0), live.extent(0));
+  long long differing = 0, nonzero = 0;
+  for (std::size_t s = 0; s < live.extent(0); ++s) {
+    differing += back_neighbors(s) != live_neighbors(s);
+    nonzero += live(s, 0) != 0.0 || live(s, 1) != 0.0 || live(s, 2) != 0.0;
+    for (int d = 0; d < 3; ++d) differing += !(back(s, d) == live(s, d));
+  }
+  EXPECT_EQ(differing, 0) << "rank " << rank;
+  long long total = 0;
+  MPI_Allreduce(&nonzero, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_GT(total, 100) << "too few contacts with a history";
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (rank == 0) std::filesystem::remove_all(dir);
 }
 
 TEST(Domain, BadDecompositionRequestsFailOnEveryRankWithAClearMessage) {

@@ -88,16 +88,21 @@ struct HostArrays {
   std::vector<std::int64_t> rank_counts, record_carrier, record_partner;
   std::vector<int> rank_levels;
   std::vector<double> record_value;
+  std::vector<int> record_slot;                  // format 5
+  std::vector<std::int64_t> record_rank_counts;  // format 5
   std::vector<std::int64_t> local_sizes, local_ints;
   std::vector<double> local_reals;
 
-  //! Format 4 hashes (and writes) the records and rank runs first; 2 and 3 hash them last.
+  //! Format 4 and 5 hash (and write) the records and rank runs first; 2 and 3 hash them last.
+  //! Arrays a format lacks are empty and add no bytes.
   std::int64_t checksum(std::int64_t version) const {
     Checksum c;
     const auto records_and_runs = [&] {
       c.add(record_carrier);
       c.add(record_partner);
       c.add(record_value);
+      c.add(record_slot);
+      c.add(record_rank_counts);
       c.add(local_sizes);  // empty (no bytes) in format 2: its checksums still hold
       c.add(local_ints);
       c.add(local_reals);
@@ -142,7 +147,8 @@ void capture_history_records(const SimulationState& state, const ContactModule& 
 // ints:  list rows, list slots, reference rows, rebuild count, ghost stages S, the S send-list
 //        lengths, then the send lists, the list's offsets (rows + 1) and its neighbors (slots)
 // reals: list cutoff_skin, rebuild box lo, length, strain_rate (3 each), rebuild skin, max_cutoff,
-//        then the tangential history (3 per slot) and the reference positions (3 per row)
+//        then the reference positions (3 per row); formats 3 and 4 had the tangential history
+//        (3 per slot) before the positions, format 5 has it in the records only
 namespace {
 
 //! One rank's /rank_local runs in the encoding above, read piecewise from the contact module's
@@ -157,7 +163,6 @@ class RankLocalRuns {
       offsets_ = Kokkos::create_mirror_view_and_copy(HostSpace(), list.offsets);
       neighbors_ = Kokkos::create_mirror_view_and_copy(HostSpace(), list.neighbors);
     }
-    history_ = Kokkos::create_mirror_view_and_copy(HostSpace(), contacts.forces().tangential_history());
     positions_ = Kokkos::create_mirror_view_and_copy(HostSpace(), reference.position);
     const std::vector<std::vector<int>> sends =
         contacts.exchange() ? contacts.exchange()->send_lists() : std::vector<std::vector<int>>{};
@@ -176,7 +181,7 @@ class RankLocalRuns {
     return static_cast<std::int64_t>(int_head_.size() + offsets_.extent(0) + neighbors_.extent(0));
   }
   std::int64_t real_count() const {
-    return static_cast<std::int64_t>(real_head_.size() + 3 * (history_.extent(0) + positions_.extent(0)));
+    return static_cast<std::int64_t>(real_head_.size() + 3 * positions_.extent(0));
   }
   //! Elements [first, first + count) of the int run into `out`.
   void ints(std::int64_t first, std::int64_t count, std::int64_t* out) const {
@@ -187,24 +192,15 @@ class RankLocalRuns {
                         : k < head + offsets ? offsets_(k - head) : neighbors_(k - head - offsets);
   }
   void reals(std::int64_t first, std::int64_t count, double* out) const {
-    const std::int64_t head = static_cast<std::int64_t>(real_head_.size()),
-                       history = 3 * static_cast<std::int64_t>(history_.extent(0));
-    for (std::int64_t k = first; k < first + count; ++k) {
-      if (k < head) {
-        *out++ = real_head_[static_cast<std::size_t>(k)];
-      } else if (k < head + history) {
-        *out++ = history_((k - head) / 3, (k - head) % 3);
-      } else {
-        *out++ = positions_((k - head - history) / 3, (k - head - history) % 3);
-      }
-    }
+    const std::int64_t head = static_cast<std::int64_t>(real_head_.size());
+    for (std::int64_t k = first; k < first + count; ++k)
+      *out++ = k < head ? real_head_[static_cast<std::size_t>(k)] : positions_((k - head) / 3, (k - head) % 3);
   }
 
  private:
   std::vector<std::int64_t> int_head_;  //!< the counts and the ghost send lists
   std::vector<double> real_head_;       //!< cutoff skin and the rebuild reference's box and radii
   decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), IndexView())) offsets_, neighbors_;
-  decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), physics::SlotVectorView())) history_;
   decltype(Kokkos::create_mirror_view_and_copy(HostSpace(), VectorView())) positions_;
 };
 
@@ -218,8 +214,26 @@ void capture_rank_local(const ContactModule& contacts, std::vector<std::int64_t>
   runs.reals(0, runs.real_count(), reals.data());
 }
 
+physics::SlotVectorView history_from_records(std::int64_t slots, const RecordSlice& records) {
+  physics::SlotVectorView history("tangential_history", static_cast<std::size_t>(slots));
+  const auto host = Kokkos::create_mirror_view(history);  // zero-filled, like the View
+  for (std::size_t k = 0; k < records.count; ++k) {
+    const int signed_slot = records.slot[k];
+    // The record is the carrier relative to the partner; the slot holds its row relative to the
+    // other: the same value where the row carries the pair, its negative where not (exact).
+    const bool row_carries = signed_slot >= 0;
+    const std::int64_t s = row_carries ? signed_slot : -1 - static_cast<std::int64_t>(signed_slot);
+    if (s >= slots)
+      throw std::runtime_error("pair record " + std::to_string(k) + " names slot " + std::to_string(s) +
+                               " of a neighbor list of " + std::to_string(slots) + " slots");
+    for (int d = 0; d < 3; ++d) host(s, d) = row_carries ? records.value[3 * k + d] : -records.value[3 * k + d];
+  }
+  Kokkos::deep_copy(history, host);
+  return history;
+}
+
 void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,
-                      Checkpoint& c) {
+                      const RecordSlice* records, Checkpoint& c) {
   const auto fail = [] { throw std::runtime_error("the rank's /rank_local run is inconsistent"); };
   std::size_t k = 0;
   const auto next_int = [&] {
@@ -243,7 +257,7 @@ void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const dou
   k += offset_count;
   const std::vector<int> neighbors(ints + k, ints + int_count);
   if (rows > 0 && (offsets.front() != 0 || offsets.back() != slots)) fail();
-  const std::size_t history_reals = 3 * static_cast<std::size_t>(slots),
+  const std::size_t history_reals = records ? 0 : 3 * static_cast<std::size_t>(slots),
                     position_reals = 3 * static_cast<std::size_t>(reference_rows);
   if (real_count != 12 + history_reals + position_reals) fail();
   c.list.count = static_cast<int>(rows);
@@ -257,8 +271,13 @@ void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const dou
   c.rebuild.skin = reals[10];
   c.rebuild.max_cutoff = reals[11];
   c.rebuild.builds = builds;
-  c.tangential_history = to_device_rows<physics::SlotVectorView>(
-      std::vector<double>(reals + 12, reals + 12 + history_reals), "tangential_history");
+  try {
+    c.tangential_history = records ? history_from_records(slots, *records)
+                                   : to_device_rows<physics::SlotVectorView>(
+                                         std::vector<double>(reals + 12, reals + 12 + history_reals), "tangential_history");
+  } catch (const std::runtime_error&) {
+    fail();
+  }
   c.rebuild.position = to_device_rows(std::vector<double>(reals + 12 + history_reals, reals + real_count),
                                       "neighbor::reference_position");
 }
@@ -481,11 +500,10 @@ void write_checkpoint_file(const std::string& path, const SimulationState& state
   int rank = 0;
   if (comm != MPI_COMM_NULL) MPI_Comm_rank(comm, &rank);
   const bool one_rank = ranks == 1;
-  // One rank stores its list, history and rebuild reference as they are; several store none
-  // (each rank's goes into its /rank_local run) and an empty list: one offset, 0.
+  // One rank stores its list and rebuild reference as they are; several store none (each rank's
+  // goes into its /rank_local run) and an empty list: one offset, 0. The history is the records.
   const neighbor::NeighborList list = one_rank ? contacts.forces().list() : neighbor::NeighborList{};
   const neighbor::RebuildReference rebuild = one_rank ? contacts.criterion().reference() : neighbor::RebuildReference{};
-  const physics::SlotVectorView history = one_rank ? contacts.forces().tangential_history() : physics::SlotVectorView{};
 
   std::string temporary;
   std::optional<h5::File> f;
@@ -513,8 +531,10 @@ void write_checkpoint_file(const std::string& path, const SimulationState& state
   // Format 4's order: first what exists only for the checkpoint (the pair records and each rank's
   // encoded contact state, made now and freed as soon as they are out), while the file image is
   // still small; then the particle arrays, which the run holds anyway.
-  {  // the tangential history as pair records by global id, streamed from the Views
-    const PairRecords r = contacts.forces().history_records(p);
+  {  // the tangential history as pair records by global id with their slots, streamed from the Views
+    IntView slots;
+    const PairRecords r = contacts.forces().history_records(p, &slots);
+    const auto slot = Kokkos::create_mirror_view_and_copy(HostSpace(), slots);
     const auto ids = Kokkos::create_mirror_view_and_copy(HostSpace(), p.id);
     const auto carrier = Kokkos::create_mirror_view_and_copy(HostSpace(), r.carrier);
     const auto partner = Kokkos::create_mirror_view_and_copy(HostSpace(), r.partner);
@@ -529,6 +549,11 @@ void write_checkpoint_file(const std::string& path, const SimulationState& state
       for (std::int64_t k = 0; k < count; ++k)
         for (int d = 0; d < 3; ++d) o[3 * k + d] = value(first + k, d);
     });
+    out.dataset<std::int32_t>(g.records, "slot", r.count, 1, [&](std::int64_t first, std::int64_t count, std::int32_t* o) {
+      for (std::int64_t k = 0; k < count; ++k) o[k] = slot(first + k);
+    });
+    std::vector<std::int64_t> record_counts{r.count};
+    out.vector(g.records, "rank_counts", record_counts, 1);
   }
   {  // each rank's own contact state (several ranks; empty datasets for one), streamed
     std::optional<RankLocalRuns> runs;
@@ -568,7 +593,6 @@ void write_checkpoint_file(const std::string& path, const SimulationState& state
     std::vector<std::int32_t> none;
     out.vector(g.neighbor, "neighbors", none, 1);
   }
-  out.view<double>(g.neighbor, "tangential_history", history, extent(history));
   out.view<double>(g.rebuild, "reference_position", rebuild.position, extent(rebuild.position));
   std::vector<std::int64_t> counts{n};
   out.vector(g.particles, "rank_counts", counts, 1);
@@ -679,14 +703,15 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       c.list.count = static_cast<int>(h5::read_int_attribute(f, g, "rows"));
       a.offsets = h5::read_ints(f, g, "offsets", 1);
       a.neighbors = h5::read_ints(f, g, "neighbors", 1);
-      a.history = h5::read_doubles(f, g, "tangential_history", 3);
+      if (version < 5) a.history = h5::read_doubles(f, g, "tangential_history", 3);
       a.rank_levels = h5::read_ints(f, g, "rank_levels", 1);
       const bool built = c.list.count > 0;  // a multi-rank file stores no global list
       c.list_stored = built;
       if (built && (c.list.count != n || a.offsets.size() != static_cast<std::size_t>(n) + 1 ||
                     a.offsets.back() != static_cast<int>(a.neighbors.size())))
         fail("the neighbor list does not match the particle count");
-      if (a.history.size() != 3 * a.neighbors.size()) fail("the tangential history does not match the list");
+      if (version < 5 && a.history.size() != 3 * a.neighbors.size())
+        fail("the tangential history does not match the list");
     }
     {
       const h5::Handle g = f.open_group("records");
@@ -695,6 +720,14 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       a.record_value = h5::read_doubles(f, g, "value", 3);
       if (a.record_partner.size() != a.record_carrier.size() || a.record_value.size() != 3 * a.record_carrier.size())
         fail("the pair records are inconsistent");
+      if (version >= 5) {
+        a.record_slot = h5::read_ints(f, g, "slot", 1);
+        a.record_rank_counts = h5::read_int64s(f, g, "rank_counts", 1);
+        std::int64_t sum = 0;
+        for (std::int64_t k : a.record_rank_counts) sum += k;
+        if (a.record_slot.size() != a.record_carrier.size() || sum != static_cast<std::int64_t>(a.record_carrier.size()))
+          fail("the pair records' slots or per-rank counts do not match the records");
+      }
     }
     c.ranks = static_cast<int>(h5::read_int_attribute(f, root, "ranks"));
     {
@@ -705,7 +738,8 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
       std::int64_t sum = 0;
       for (std::int64_t k : a.rank_counts) sum += k;
       if (c.ranks < 1 || a.rank_counts.size() != static_cast<std::size_t>(c.ranks) || sum != n ||
-          a.rank_levels.size() != static_cast<std::size_t>(c.ranks))
+          a.rank_levels.size() != static_cast<std::size_t>(c.ranks) ||
+          (version >= 5 && a.record_rank_counts.size() != static_cast<std::size_t>(c.ranks)))
         fail("the per-rank counts do not match the particle count and the rank count");
     }
     {
@@ -774,8 +808,15 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     release(a.offsets);
     c.list.neighbors = to_device(a.neighbors, "neighbor::neighbors");
     release(a.neighbors);
-    c.tangential_history = to_device_rows<physics::SlotVectorView>(a.history, "tangential_history");
-    release(a.history);
+    if (version >= 5) {  // the one-rank list's history from its records; none with several ranks
+      if (c.list_stored)
+        c.tangential_history = history_from_records(
+            static_cast<std::int64_t>(c.list.neighbors.extent(0)),
+            RecordSlice{a.record_slot.data(), a.record_value.data(), a.record_slot.size()});
+    } else {
+      c.tangential_history = to_device_rows<physics::SlotVectorView>(a.history, "tangential_history");
+      release(a.history);
+    }
     c.rebuild.position = to_device_rows(a.reference_position, "neighbor::reference_position");
     release(a.reference_position);
     c.rank_counts = std::move(a.rank_counts);
@@ -783,6 +824,9 @@ Checkpoint load_checkpoint(const std::string& path, std::int64_t expected_partic
     c.record_carrier = std::move(a.record_carrier);
     c.record_partner = std::move(a.record_partner);
     c.record_value = std::move(a.record_value);
+    c.record_slot = std::move(a.record_slot);
+    c.record_rank_counts = std::move(a.record_rank_counts);
+    c.format_version = version;
     c.local_sizes = std::move(a.local_sizes);
     c.local_ints = std::move(a.local_ints);
     c.local_reals = std::move(a.local_reals);

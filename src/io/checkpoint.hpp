@@ -6,8 +6,8 @@
 //!
 //! A checkpoint holds the particles in their current internal order (every per-particle array,
 //! force and torque included, since the first half kick after a restart uses them), the box with
-//! its strain rate, step, time and timestep, the contact module's neighbor list with the
-//! tangential history parallel to its slots, the rebuild criterion's reference state, friction,
+//! its strain rate, step, time and timestep, the contact module's neighbor list and its
+//! tangential history (as records that name their slots), the rebuild criterion's reference state, friction,
 //! the neighbor search's method, level count and skin, and an opaque block of named numbers and
 //! strings for the driver's stage and servo state.
 //!
@@ -15,23 +15,32 @@
 //! (/particles/rank_counts says where each rank's run starts) and the tangential history as pair
 //! records (/records: carrier id, partner id, value; see core/pair_records.hpp), and no global
 //! neighbor list. Each rank's own contact state goes into /rank_local (format 3): its neighbor
-//! list and tangential history, its rebuild reference and its ghost send lists, so that a
-//! restart on the same decomposition gets the same particles, ghosts and lists on every rank and
-//! continues bitwise without a rebuild (a rebuild re-sorts the particles: another order of every
-//! sum). On another decomposition the lists are rebuilt from the records. One-rank checkpoints
-//! keep the list (bitwise restart without a rebuild) and carry the records too, so they restart
-//! on several ranks as well.
+//! list, its rebuild reference and its ghost send lists, so that a restart on the same
+//! decomposition gets the same particles, ghosts and lists on every rank and continues bitwise
+//! without a rebuild (a rebuild re-sorts the particles: another order of every sum). On another
+//! decomposition the lists are rebuilt from the records. One-rank checkpoints keep the list
+//! (bitwise restart without a rebuild) and carry the records too, so they restart on several
+//! ranks as well.
 //!
-//! Layout (format_version 4; 3, the same with the content checksum over the records and rank runs
-//! last instead of first, and 2, also without /rank_local, are read too): root attributes
-//! format_version, ranks, particles (count), step, time,
-//! timestep, friction, box_lo, box_length, strain_rate, content_checksum; groups /particles
+//! The tangential history is stored once, as the records (format 5). Each record also names its
+//! slot in the list of the rank that wrote it (/records/slot: s where the slot's row particle is
+//! the record's carrier, -1 - s where it is the partner) and /records/rank_counts says which
+//! records each rank wrote, so a restart on the writer's decomposition puts every value back in
+//! its slot exactly (the record is the slot's value times +-1). Formats 3 and 4 stored the history
+//! a second time, per slot: 24 bytes a slot, about 30 % of a file (perf/RESULTS.md, "Memory").
+//!
+//! Layout (format_version 5; 4, with /neighbor/tangential_history parallel to the one-rank list,
+//! the history in each /rank_local run and no /records/slot, rank_counts; 3, the same as 4 with
+//! the content checksum over the records and rank runs last instead of first; and 2, also without
+//! /rank_local, are read too): root attributes format_version, ranks, particles (count), step,
+//! time, timestep, friction, box_lo, box_length, strain_rate, content_checksum; groups /particles
 //! (id, position, velocity, angular_velocity, force, torque, radius, mass, inertia, level,
-//! flags, rank_counts), /neighbor (offsets, neighbors, tangential_history, rank_levels;
-//! attributes method, levels, skin, cutoff_skin), /records (carrier, partner, value), /rebuild (reference_position; attributes box_lo, box_length, strain_rate, skin,
-//! max_cutoff, builds), /extras (number_keys, number_values, string_keys, string_values), /rank_local (sizes: two per writer
-//! rank, the lengths of its runs in ints and reals; ints, reals: the runs rank by rank, in the
-//! encoding of capture_rank_local in checkpoint.cpp).
+//! flags, rank_counts), /neighbor (offsets, neighbors, rank_levels; attributes method, levels,
+//! skin, cutoff_skin), /records (carrier, partner, value, slot, rank_counts), /rebuild
+//! (reference_position; attributes box_lo, box_length, strain_rate, skin, max_cutoff, builds),
+//! /extras (number_keys, number_values, string_keys, string_values), /rank_local (sizes: two per
+//! writer rank, the lengths of its runs in ints and reals; ints, reals: the runs rank by rank, in
+//! the encoding of capture_rank_local in checkpoint.cpp).
 #include <mpi.h>
 
 #include <array>
@@ -46,8 +55,9 @@
 namespace polydem::app {
 
 //! Version of the layout above; a file of another version is refused. 4: the checksum visits the
-//! records and rank runs first, the order in which the streaming writer sends them.
-constexpr std::int64_t kCheckpointFormatVersion = 4;
+//! records and rank runs first, the order in which the streaming writer sends them. 5: the
+//! history only in the records, which name their slots.
+constexpr std::int64_t kCheckpointFormatVersion = 5;
 //! The oldest version still read (2: no /rank_local, a multi-rank one restarts with a rebuild).
 constexpr std::int64_t kCheckpointOldestReadVersion = 2;
 
@@ -76,13 +86,18 @@ struct Checkpoint {
   //! The tangential history as pair records by global ids (host; 3 values per record).
   std::vector<GlobalId> record_carrier, record_partner;
   std::vector<double> record_value;
-  //! Several writer ranks: each one's contact state (list, history, rebuild reference, ghost
-  //! send lists) encoded as runs of ints and reals, rank by rank; `local_sizes` has the two run
+  //! Format 5: each record's slot in its writer rank's list (signed, see the layout above) and
+  //! how many records each writer rank wrote, rank by rank (empty in older files).
+  std::vector<int> record_slot;
+  std::vector<std::int64_t> record_rank_counts;
+  std::int64_t format_version = kCheckpointFormatVersion;  //!< of the file it was read from
+  //! Several writer ranks: each one's contact state (list, rebuild reference, ghost send lists;
+  //! the history too in formats 3 and 4) encoded as runs of ints and reals, rank by rank; `local_sizes` has the two run
   //! lengths of each rank. Empty in one-rank checkpoints and in those of format 2.
   std::vector<std::int64_t> local_sizes, local_ints;
   std::vector<double> local_reals;
   //! After distribution to the writer's decomposition: this rank's ghost send lists (with
-  //! `list`, `tangential_history` and `rebuild` decoded from its run).
+  //! `list` and `rebuild` decoded from its run, `tangential_history` from its records or run).
   std::vector<std::vector<int>> ghost_send_lists;
   //! Whether the stored neighbor list continues the run as it is (one rank wrote it and one
   //! rank reads it, or each rank of the writer's decomposition reads its own); otherwise the
@@ -102,6 +117,7 @@ struct Checkpoint {
     std::vector<GlobalId>().swap(record_carrier);
     std::vector<GlobalId>().swap(record_partner);
     std::vector<double>().swap(record_value);
+    std::vector<int>().swap(record_slot);
     std::vector<std::int64_t>().swap(local_ints);
     std::vector<double>().swap(local_reals);
     std::vector<std::vector<int>>().swap(ghost_send_lists);
@@ -114,13 +130,26 @@ void capture_history_records(const SimulationState& state, const ContactModule& 
                              std::vector<GlobalId>& carrier, std::vector<GlobalId>& partner,
                              std::vector<double>& value);
 
-//! This rank's contact state beyond its owned particles (neighbor list, tangential history,
-//! rebuild reference, ghost send lists), encoded for /rank_local.
+//! This rank's contact state beyond its owned particles (neighbor list, rebuild reference, ghost
+//! send lists), encoded for /rank_local.
 void capture_rank_local(const ContactModule& contacts, std::vector<std::int64_t>& ints, std::vector<double>& reals);
+
+//! The records one writer rank wrote, with their slots (format 5): where its history comes from.
+struct RecordSlice {
+  const int* slot = nullptr;
+  const double* value = nullptr;  //!< 3 a record
+  std::size_t count = 0;
+};
+//! The tangential history of a list of `slots` slots from its writer's records: the record's
+//! value (times -1 where the slot's row is the partner) in each slot a record names, zero in the
+//! others. Throws std::runtime_error when a record names a slot outside the list.
+physics::SlotVectorView history_from_records(std::int64_t slots, const RecordSlice& records);
+
 //! Decodes one rank's run of /rank_local into `c` (list, tangential_history, rebuild,
-//! ghost_send_lists). Throws std::runtime_error when the run is inconsistent.
+//! ghost_send_lists): the history from `records` (format 5), or from the run itself when
+//! `records` is null (formats 3 and 4). Throws std::runtime_error when the run is inconsistent.
 void adopt_rank_local(const std::int64_t* ints, std::size_t int_count, const double* reals, std::size_t real_count,
-                      Checkpoint& c);
+                      const RecordSlice* records, Checkpoint& c);
 
 //! Writes the checkpoint of a running simulation to `path` atomically (temporary file, fsync,
 //! rename). Collective over `comm` (MPI_COMM_NULL: this process alone): rank 0 writes the one

@@ -108,20 +108,40 @@ Checkpoint distribute_checkpoint(const Checkpoint* on_root, const comm::Decompos
     for (std::size_t j = 0; j < all.size(); ++j) destination_of[all.id[j]] = destination[j];
   }
   c.state.particles.copy_from_host(comm::scatter_particles_to(all, destination, comm));
-  // Records follow their carriers: packed (carrier, partner, value) per destination rank.
-  {
-    std::vector<int> counts(static_cast<std::size_t>(dec.ranks()), 0), displs(counts.size(), 0);
+  c.list = neighbor::NeighborList{};  // rebuilt from the records, unless this rank's own state came
+  // The writer's decomposition, and each writer rank's own contact state stored: every rank
+  // takes its list, history, rebuild reference and ghost send lists back (no rebuild).
+  int has_local = root && same_ranks && !on_root->local_sizes.empty() ? 1 : 0;
+  MPI_Bcast(&has_local, 1, MPI_INT, 0, comm);
+  long long version = root ? on_root->format_version : 0;
+  MPI_Bcast(&version, 1, MPI_LONG_LONG, 0, comm);
+  c.format_version = version;
+  const std::size_t ranks = static_cast<std::size_t>(dec.ranks());
+  // Records, packed (carrier, partner, value[, slot]) per destination rank: each writer rank's own
+  // records (their slots index its list) to that rank when it takes its state back from a
+  // format-5 file; otherwise each record to its carrier's rank, for the rebuild. Formats 3 and 4
+  // hold the history in the rank runs: none are sent then.
+  const bool by_writer = has_local && version >= 5;
+  if (!has_local || by_writer) {
+    std::vector<int> counts(ranks, 0), displs(ranks, 0);
     std::vector<double> send;
     if (root) {
-      std::vector<std::vector<std::size_t>> by_rank(counts.size());
-      for (std::size_t k = 0; k < on_root->record_carrier.size(); ++k)
-        by_rank[static_cast<std::size_t>(destination_of.at(on_root->record_carrier[k]))].push_back(k);
-      for (std::size_t r = 0; r < by_rank.size(); ++r) {
+      std::vector<std::vector<std::size_t>> by_rank(ranks);
+      std::size_t k = 0;
+      if (by_writer) {
+        for (std::size_t r = 0; r < ranks; ++r)
+          for (std::int64_t m = 0; m < on_root->record_rank_counts[r]; ++m) by_rank[r].push_back(k++);
+      } else {
+        for (; k < on_root->record_carrier.size(); ++k)
+          by_rank[static_cast<std::size_t>(destination_of.at(on_root->record_carrier[k]))].push_back(k);
+      }
+      for (std::size_t r = 0; r < ranks; ++r) {
         displs[r] = static_cast<int>(send.size());
-        for (std::size_t k : by_rank[r]) {
-          send.push_back(static_cast<double>(on_root->record_carrier[k]));
-          send.push_back(static_cast<double>(on_root->record_partner[k]));
-          for (int d = 0; d < 3; ++d) send.push_back(on_root->record_value[3 * k + static_cast<std::size_t>(d)]);
+        for (std::size_t m : by_rank[r]) {
+          send.push_back(static_cast<double>(on_root->record_carrier[m]));
+          send.push_back(static_cast<double>(on_root->record_partner[m]));
+          for (int d = 0; d < 3; ++d) send.push_back(on_root->record_value[3 * m + static_cast<std::size_t>(d)]);
+          if (by_writer) send.push_back(static_cast<double>(on_root->record_slot[m]));
         }
         counts[r] = static_cast<int>(send.size()) - displs[r];
       }
@@ -130,19 +150,15 @@ Checkpoint distribute_checkpoint(const Checkpoint* on_root, const comm::Decompos
     MPI_Scatter(counts.data(), 1, MPI_INT, &mine, 1, MPI_INT, 0, comm);
     std::vector<double> receive(static_cast<std::size_t>(mine));
     MPI_Scatterv(send.data(), counts.data(), displs.data(), MPI_DOUBLE, receive.data(), mine, MPI_DOUBLE, 0, comm);
-    for (std::size_t k = 0; k + 5 <= receive.size(); k += 5) {
+    const std::size_t stride = by_writer ? 6 : 5;
+    for (std::size_t k = 0; k + stride <= receive.size(); k += stride) {
       c.record_carrier.push_back(static_cast<GlobalId>(receive[k]));
       c.record_partner.push_back(static_cast<GlobalId>(receive[k + 1]));
       for (int d = 0; d < 3; ++d) c.record_value.push_back(receive[k + 2 + static_cast<std::size_t>(d)]);
+      if (by_writer) c.record_slot.push_back(static_cast<int>(receive[k + 5]));
     }
   }
-  c.list = neighbor::NeighborList{};  // rebuilt from the records, unless this rank's own state came
-  // The writer's decomposition, and each writer rank's own contact state stored: every rank
-  // takes its list, history, rebuild reference and ghost send lists back (no rebuild).
-  int has_local = root && same_ranks && !on_root->local_sizes.empty() ? 1 : 0;
-  MPI_Bcast(&has_local, 1, MPI_INT, 0, comm);
   if (has_local) {
-    const std::size_t ranks = static_cast<std::size_t>(dec.ranks());
     std::vector<int> int_counts(ranks, 0), int_displs(ranks, 0), real_counts(ranks, 0), real_displs(ranks, 0);
     if (root) {
       int int_at = 0, real_at = 0;
@@ -164,7 +180,8 @@ Checkpoint distribute_checkpoint(const Checkpoint* on_root, const comm::Decompos
                  ints.data(), sizes[0], MPI_INT64_T, 0, comm);
     MPI_Scatterv(root ? on_root->local_reals.data() : nullptr, real_counts.data(), real_displs.data(), MPI_DOUBLE,
                  reals.data(), sizes[1], MPI_DOUBLE, 0, comm);
-    adopt_rank_local(ints.data(), ints.size(), reals.data(), reals.size(), c);
+    const RecordSlice own{c.record_slot.data(), c.record_value.data(), c.record_slot.size()};
+    adopt_rank_local(ints.data(), ints.size(), reals.data(), reals.size(), by_writer ? &own : nullptr, c);
   }
   return c;
 }

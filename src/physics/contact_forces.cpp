@@ -53,12 +53,13 @@ void ContactForces::adopt_list(const neighbor::NeighborList& list, const IndexVi
   install_list(list, history);
 }
 
-PairRecords ContactForces::history_records(const Particles& p) const {
+PairRecords ContactForces::history_records(const Particles& p, IndexView* slots) const {
   const IndexView offsets = list_.offsets, neighbors = list_.neighbors;
   const SlotVectorView history = history_;
   const ScalarView radius = p.radius;
   const IdView id = p.id;
   const int rows = list_.count;
+  if (slots) *slots = IndexView("history_record_slot", 0);
   if (rows == 0 || history.extent(0) == 0) return PairRecords(0);
   // Count the non-zero entries per row, scan, fill in slot order (deterministic).
   IndexView start("history_record_start", rows + 1);
@@ -82,6 +83,9 @@ PairRecords ContactForces::history_records(const Particles& p) const {
   const IndexView carrier = records.carrier;
   const IdView partner = records.partner;
   const auto value = records.value;
+  const IndexView slot = slots ? IndexView("history_record_slot", total) : IndexView();
+  if (slots) *slots = slot;
+  const bool with_slots = slots != nullptr;
   Kokkos::parallel_for(
       "polydem::history_record_fill", Kokkos::RangePolicy<ExecSpace>(0, rows), KOKKOS_LAMBDA(const int i) {
         int k = start(i);
@@ -94,6 +98,7 @@ PairRecords ContactForces::history_records(const Particles& p) const {
           // The history is of i relative to j; the record is of the carrier relative to the partner.
           const double sign = i_carries ? 1.0 : -1.0;
           for (int d = 0; d < 3; ++d) value(k, d) = sign * history(s, d);
+          if (with_slots) slot(k) = i_carries ? s : -1 - s;
           ++k;
         }
       });

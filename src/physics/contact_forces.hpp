@@ -105,7 +105,9 @@ class ContactForces {
   //! The tangential history of the current list (non-zero entries only) as records attached to
   //! each pair's carrier, by the particles' current indices: what survives a reorder of the
   //! particles (reorder_carriers) and a migration to other ranks (comm::GhostExchange::migrate).
-  PairRecords history_records(const Particles& particles) const;
+  //! With `slots`: also each record's slot in this list, as s where the slot's row particle is the
+  //! carrier and -1 - s where it is the partner (the checkpoint's /records/slot).
+  PairRecords history_records(const Particles& particles, IntView* slots = nullptr) const;
   //! Take a freshly built list over `particles` (owned and ghosts); every pair with a record
   //! keeps its tangential history exactly (found by its carrier and the partner's global id).
   void adopt_list(const neighbor::NeighborList& list, const Particles& particles, const PairRecords& records);
