@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <type_traits>
 
 namespace polydem::comm {
 
@@ -92,31 +93,55 @@ HostParticles gather_particles(const Particles& owned, MPI_Comm comm, bool by_id
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &ranks);
-  // At most one packed copy and one HostParticles alive at a time on any rank (a 1e6-particle
-  // final.data or checkpoint is written near the run's memory peak).
   HostParticles gathered;
   if (ranks == 1) {
     gathered = owned.copy_to_host();
   } else {
-    std::vector<double> all;
-    {
-      std::vector<double> send;
-      {
-        const HostParticles mine = owned.copy_to_host();
-        send.resize(mine.size() * kValues);
-        for (std::size_t i = 0; i < mine.size(); ++i) pack(mine, i, &send[kValues * i]);
-      }
-      int count = static_cast<int>(send.size());
-      std::vector<int> counts(static_cast<std::size_t>(ranks)), displs(static_cast<std::size_t>(ranks), 0);
-      MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
-      if (rank == 0) {
-        std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
-        all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
-      }
-      MPI_Gatherv(send.data(), count, MPI_DOUBLE, all.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm);
-    }
+    // Field by field from the owned Views straight into rank 0's result: no rank holds a packed
+    // copy of its state, nor rank 0 a packed copy of everyone's beside the result (a 1e6-particle
+    // final.data is written near the run's memory peak; perf/RESULTS.md, "final.data gathered by field").
+    const int n = owned.size();
+    std::vector<int> rows(static_cast<std::size_t>(ranks), 0);
+    MPI_Gather(&n, 1, MPI_INT, rows.data(), 1, MPI_INT, 0, comm);
+    std::size_t total = 0;
+    for (int r : rows) total += static_cast<std::size_t>(r);
+    if (rank == 0) gathered.resize(total);
+    // `columns` values a row of this rank's first n rows (get(i, c)), into put(k, c) on rank 0.
+    const auto field = [&](int columns, auto get, auto put) {
+      std::vector<double> send(static_cast<std::size_t>(n) * static_cast<std::size_t>(columns));
+      for (int i = 0; i < n; ++i)
+        for (int c = 0; c < columns; ++c) send[static_cast<std::size_t>(i * columns + c)] = get(i, c);
+      std::vector<int> counts(rows.size()), displs(rows.size(), 0);
+      for (std::size_t r = 0; r < rows.size(); ++r) counts[r] = rows[r] * columns;
+      std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
+      std::vector<double> receive(rank == 0 ? total * static_cast<std::size_t>(columns) : 0);
+      MPI_Gatherv(send.data(), n * columns, MPI_DOUBLE, receive.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
+                  comm);
+      for (std::size_t k = 0; k < receive.size() / static_cast<std::size_t>(columns); ++k)
+        for (int c = 0; c < columns; ++c) put(k, c, receive[k * static_cast<std::size_t>(columns) + static_cast<std::size_t>(c)]);
+    };
+    const auto vectors = [&](const VectorView& view, std::vector<Vec3>& out) {
+      const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
+      field(3, [&](int i, int c) { return host(i, c); }, [&](std::size_t k, int c, double v) { out[k][c] = v; });
+    };
+    const auto scalars = [&](const auto& view, auto& out) {
+      const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);
+      using T = typename std::decay_t<decltype(out)>::value_type;
+      field(1, [&](int i, int) { return static_cast<double>(host(i)); },
+            [&](std::size_t k, int, double v) { out[k] = static_cast<T>(v); });
+    };
+    vectors(owned.position, gathered.position);
+    vectors(owned.velocity, gathered.velocity);
+    vectors(owned.angular_velocity, gathered.angular_velocity);
+    vectors(owned.force, gathered.force);
+    vectors(owned.torque, gathered.torque);
+    scalars(owned.radius, gathered.radius);
+    scalars(owned.mass, gathered.mass);
+    scalars(owned.inertia, gathered.inertia);
+    scalars(owned.id, gathered.id);  // global ids below 2^53: exact as doubles, as in pack()
+    scalars(owned.level, gathered.level);
+    scalars(owned.flags, gathered.flags);
     if (rank != 0) return HostParticles{};
-    gathered = unpack(all);
   }
   if (!by_id) return gathered;
   // By global id: the file does not depend on the rank count.
