@@ -24,8 +24,10 @@ def main(argv):
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     table = ["| run | η at 1 % | η at 2 % | ε_v at 2 % (%, compression > 0) | Z_mech at 2 % | η, mean over [1.5, 2] % | Z_mech, mean over [1.5, 2] % |",
              "|---|---|---|---|---|---|---|"]
-    for item in argv[1:]:
+    for k, item in enumerate(argv[1:]):
         label, path = item.split("=", 1)
+        # The ten default colours, then the same with dashes: more than ten runs stay apart.
+        style = {"color": f"C{k % 10}", "ls": ("-", "--", ":")[k // 10 % 3]}
         rows = [r for r in csv.DictReader(open(path)) if r.get("eps_1") not in (None, "")]
         last = rows[-1]["stage"]
         rows = [r for r in rows if r["stage"] == last]
@@ -46,7 +48,7 @@ def main(argv):
                      f"{at('z_mech', 0.02)} | {mean('eta')} | {mean('z_mech')} |")
         e1 = [100 * float(r["eps_1"]) for r in rows]
         for ax, key, scale in zip(axes, ("eta", "eps_v", "z_mech"), (1, 100, 1)):
-            ax.plot(e1, [scale * float(r[key]) for r in rows], label=label)
+            ax.plot(e1, [scale * float(r[key]) for r in rows], label=label, **style)
     for ax, name in zip(axes, ("η = q/p (Fig. 6)", "ε_v (%) (Fig. 7), compression > 0", "Z_mech (Fig. 8)")):
         ax.set_xlabel("ε_1 (%)")
         ax.set_title(name)

@@ -402,6 +402,12 @@ def write_seed_table(drawn, path, written):
     written.append(path)
 
 
+def curve_style(k):
+    """Colour, marker and line of curve k: the ten default colours, then the same colours with
+    another marker and line, so that more than ten curves stay apart."""
+    return {"color": f"C{k % 10}", "marker": "osD^v"[k // 10 % 5], "ls": ("-", "--", ":", "-.")[k // 10 % 4]}
+
+
 def plot_series(groups, labels, out_dir, strain, window, reference, written):
     """groups: lists of run directories; each group becomes one curve.  Returns an exit status."""
     curves = []
@@ -475,14 +481,15 @@ def plot_series(groups, labels, out_dir, strain, window, reference, written):
     labels_given = any(not label.startswith("series ") for label, _, _ in curves)
 
     def draw(ax, x_column, column, normalised):
-        for label, points, ref in drawn:
+        for k, (label, points, ref) in enumerate(drawn):
+            style = curve_style(k)
             x = [p[x_column] for p in points]
             y = [p[column + "_norm"] if normalised else p[column] for p in points]
             err = [p[column + ("_norm_sd" if normalised else "_sd")] for p in points]
             if all(np.isfinite(err)):
-                ax.errorbar(x, y, yerr=err, fmt="o-", ms=5, lw=1.2, capsize=3, label=label)
+                ax.errorbar(x, y, yerr=err, ms=5, lw=1.2, capsize=3, label=label, **style)
             else:
-                ax.plot(x, y, "o-", ms=5, lw=1.2, label=label)
+                ax.plot(x, y, ms=5, lw=1.2, label=label, **style)
         ax.set_xscale("log")
         ax.set_xlabel(INERTIAL[x_column])
         symbol = SERIES_QUANTITIES[column][0]
