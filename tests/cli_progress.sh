@@ -7,9 +7,12 @@ set -euo pipefail
 exe=$1; src=$2
 work=$(mktemp -d); [ -n "${KEEP:-}" ] || trap 'rm -rf "$work"' EXIT
 cd "$work"
-demo=("$exe" "$src/inputs/demo.toml" --set sample.particles=250 --set sample.size_ratio=2.0
+# The progress line comes at most once a second, so each stage must run for seconds on a fast
+# idle machine too: 1000 particles (stage 1 about 3.7 s, the shear about 7.6 s on the dev VM,
+# 2026-12-18). With 250 particles both took under a second there and the test failed unloaded.
+demo=("$exe" "$src/inputs/demo.toml" --set sample.particles=1000 --set sample.size_ratio=2.0
       --set sample.solid_fraction=0.3 --set stage.1.max_inertial_number=0.2 --set stage.2.max_steps=20000
-      --set stage.3.axial_strain=0.003 --set output.thermo=2000 --set output.snapshot=0
+      --set stage.3.axial_strain=0.01 --set output.thermo=2000 --set output.snapshot=0
       --set output.checkpoint=0 --threads 1)
 
 # A log: no control codes, no progress line.
