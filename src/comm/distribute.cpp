@@ -117,8 +117,9 @@ HostParticles gather_particles(const Particles& owned, MPI_Comm comm, bool by_id
       std::vector<double> receive(rank == 0 ? total * static_cast<std::size_t>(columns) : 0);
       MPI_Gatherv(send.data(), n * columns, MPI_DOUBLE, receive.data(), counts.data(), displs.data(), MPI_DOUBLE, 0,
                   comm);
-      for (std::size_t k = 0; k < receive.size() / static_cast<std::size_t>(columns); ++k)
-        for (int c = 0; c < columns; ++c) put(k, c, receive[k * static_cast<std::size_t>(columns) + static_cast<std::size_t>(c)]);
+      const std::size_t width = static_cast<std::size_t>(columns);
+      for (std::size_t k = 0; k < receive.size() / width; ++k)
+        for (int c = 0; c < columns; ++c) put(k, c, receive[k * width + static_cast<std::size_t>(c)]);
     };
     const auto vectors = [&](const VectorView& view, std::vector<Vec3>& out) {
       const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), view);

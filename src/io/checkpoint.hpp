@@ -27,7 +27,8 @@
 //! the record's carrier, -1 - s where it is the partner) and /records/rank_counts says which
 //! records each rank wrote, so a restart on the writer's decomposition puts every value back in
 //! its slot exactly (the record is the slot's value times +-1). Formats 3 and 4 stored the history
-//! a second time, per slot: 24 bytes a slot, about 30 % of a file (perf/RESULTS.md, "Memory").
+//! a second time, per slot: 24 bytes a slot, 24 % of the file at N = 1e6 (perf/RESULTS.md, "Checkpoint
+//! format 5").
 //!
 //! Layout (format_version 5; 4, with /neighbor/tangential_history parallel to the one-rank list,
 //! the history in each /rank_local run and no /records/slot, rank_counts; 3, the same as 4 with
