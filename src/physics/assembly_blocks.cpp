@@ -43,9 +43,14 @@ void ContactForces::compute_blocks(Particles& p, const PeriodicBox& box, double 
   const auto partner = partner_sums(rows);
   const auto offsets = list_.offsets;
   const int pairs = list_.pairs();
-  // Two blocks per thread, taken dynamically: a thread the host stalls holds up less of the pass.
+  // Eight blocks per thread, taken dynamically, so that a thread on a slower core takes fewer:
+  // this VM's two vCPUs were measured to differ by 1.5x for long stretches (perf/RESULTS.md,
+  // 2026-12-18 session 9), and with two blocks per thread one thread spent a third of its time
+  // waiting for the other (perf's samples, A20). More blocks list more shares, which one thread
+  // adds after them: 8 per thread was the best of 2, 8, 16, 32 and 64 per thread on A1.2 and
+  // A20 (shuffled, N = 96 000, two threads).
   const int blocks =
-      rows == 0 ? 0 : block_count_ > 0 ? block_count_ : 2 * Kokkos::DefaultHostExecutionSpace().concurrency();
+      rows == 0 ? 0 : block_count_ > 0 ? block_count_ : 8 * Kokkos::DefaultHostExecutionSpace().concurrency();
   // Kept between passes: nothing is allocated per step once the lists have grown to their size.
   std::vector<int>& first_row = block_first_row_;
   std::vector<std::vector<ListedShare>>& listed = block_listed_;

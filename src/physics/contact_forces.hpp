@@ -88,7 +88,7 @@ class ContactForces {
   void set_assembly(Assembly assembly) { assembly_ = assembly; }
   //! The path compute() takes now.
   Assembly assembly_in_use() const;
-  //! Blocks assembly: the number of row blocks (0: two per host thread). Any count gives the
+  //! Blocks assembly: the number of row blocks (0: eight per host thread). Any count gives the
   //! same bits; more blocks balance threads better and list more shares.
   void set_block_count(int blocks) { block_count_ = blocks; }
   //! Blocks assembly: shares of the last pass listed and added after the blocks.
