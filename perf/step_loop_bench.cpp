@@ -228,6 +228,10 @@ int main(int argc, char** argv) {
         if (contacts->forces().assembly_in_use() == physics::Assembly::blocks)
           std::printf("; %.1f %% of the slots' shares listed (blocks assembly)",
                       100.0 * static_cast<double>(contacts->forces().listed_shares()) / pairs);
+        if (contacts->forces().assembly_in_use() == physics::Assembly::blocks && blocks <= 0) {
+          std::printf("; block shares");
+          for (const double share : contacts->forces().block_shares()) std::printf(" %.3f", share);
+        }
         std::printf("\n");
         std::fflush(stdout);
         if (out) {

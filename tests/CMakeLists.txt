@@ -109,7 +109,8 @@ add_test(NAME coordination_script
 set_tests_properties(coordination_script PROPERTIES ENVIRONMENT "${POLYDEM_TEST_ENV}" SKIP_RETURN_CODE 77)
 
 add_test(NAME determinism_two_threads
-         COMMAND test_contact_history --gtest_filter=ContactHistory.SameInputSameThreadsSameTrajectoryBitwise)
+         COMMAND test_contact_history
+                 --gtest_filter=ContactHistory.SameInputSameThreadsSameTrajectoryBitwise:ContactForces.BlocksAssembly*)
 set_tests_properties(determinism_two_threads PROPERTIES ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2"
                      PROCESSORS 2)
 

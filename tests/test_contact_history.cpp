@@ -359,3 +359,94 @@ TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockCount) {
     else EXPECT_GT(listed, 0) << blocks << " blocks: no share was listed, the merge went untested";
   }
 }
+
+TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockShares) {
+  // The default blocks path: a static split whose boundaries the balance moves by measured time.
+  // Its bits must not depend on where the boundaries lie: uneven shares set by hand (2 and 3
+  // blocks), and the balance's own shares after 60 passes (it may have moved them, from timings
+  // nobody controls here), each against the serial pass. Run again on two threads by ctest.
+  app::GeneratedSample g = dense_packing("log-linear", 5.0, 3000, 0.64, 23);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (std::size_t i = 0; i < g.particles.size(); ++i) {
+    g.particles.velocity[i] = Vec3{{0.1 * n01(rng), 0.1 * n01(rng), 0.1 * n01(rng)}};
+    g.particles.angular_velocity[i] = Vec3{{50.0 * n01(rng), 50.0 * n01(rng), 50.0 * n01(rng)}};
+  }
+  auto search = neighbor::make_neighbor_search("multi", 2);
+  const auto pass = [&](physics::Assembly assembly, const std::vector<double>& shares, int passes,
+                        std::vector<double>* shares_after, const std::vector<double>& midway = {}) {
+    Particles p;
+    p.copy_from_host(g.particles);
+    neighbor::NeighborList list;
+    search->build(p, g.box, 0.02e-3, list);
+    physics::ContactForces forces(paper_material(0.5, 0.3));
+    forces.set_assembly(assembly);
+    if (!shares.empty()) forces.set_block_shares(shares);
+    forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+    for (int k = 0; k < passes; ++k) {
+      if (k == passes / 2 && !midway.empty()) forces.set_block_shares(midway);  // boundaries moved on one list
+      p.zero_forces();
+      forces.compute(p, g.box, 2e-9, true, k == passes - 1);
+    }
+    if (shares_after) *shares_after = forces.block_shares();
+    return p.copy_to_host();
+  };
+  const std::size_t n = g.particles.size();
+  for (const auto& shares : std::vector<std::vector<double>>{{0.2, 0.8}, {0.7, 0.1, 0.2}, {}}) {
+    const int passes = shares.empty() ? 60 : 3;
+    const HostParticles serial = pass(physics::Assembly::serial, {}, passes, nullptr);
+    std::vector<double> after;
+    const HostParticles b = pass(physics::Assembly::blocks, shares, passes, &after);
+    const std::string what = shares.empty() ? "the balance's shares" : std::to_string(shares.size()) + " set shares";
+    EXPECT_EQ(std::memcmp(serial.force.data(), b.force.data(), n * sizeof(Vec3)), 0) << what;
+    EXPECT_EQ(std::memcmp(serial.torque.data(), b.torque.data(), n * sizeof(Vec3)), 0) << what;
+    double sum = 0.0;
+    for (const double s : after) {
+      EXPECT_GT(s, 0.0) << what;
+      sum += s;
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-12) << what;
+    if (!shares.empty()) {
+      ASSERT_EQ(after.size(), shares.size());  // the balance's window (20 passes) not reached: as set
+      for (std::size_t k = 0; k < shares.size(); ++k) EXPECT_NEAR(after[k], shares[k], 1e-15);
+    } else {
+      EXPECT_EQ(static_cast<int>(after.size()), Kokkos::DefaultHostExecutionSpace().concurrency());
+    }
+  }
+  // Boundaries moved between passes over one list (as the balance moves them): the per-slot
+  // choice of which shares go to the partner at once must follow.
+  const HostParticles serial = pass(physics::Assembly::serial, {}, 6, nullptr);
+  const HostParticles moved = pass(physics::Assembly::blocks, {0.8, 0.2}, 6, nullptr, {0.3, 0.7});
+  EXPECT_EQ(std::memcmp(serial.force.data(), moved.force.data(), n * sizeof(Vec3)), 0) << "boundaries moved";
+  EXPECT_EQ(std::memcmp(serial.torque.data(), moved.torque.data(), n * sizeof(Vec3)), 0) << "boundaries moved";
+}
+
+TEST(BlockBalance, SharesFollowTheMeasuredSpeeds) {
+  // Block 0 did 600 slots in 3 s (200 per s), block 1 600 in 1 s (600 per s): balanced shares
+  // are 200 / 800 and 600 / 800, where every block takes 1 / 800 s per slot of the list.
+  physics::BlockTimes times;
+  times.slots = {600.0, 600.0};
+  times.seconds = {3.0, 1.0};
+  bool changed = false;
+  std::vector<double> next = physics::balanced_block_shares({0.5, 0.5}, times, 0.03, changed);
+  ASSERT_TRUE(changed);
+  EXPECT_NEAR(next[0], 0.25, 1e-15);
+  EXPECT_NEAR(next[1], 0.75, 1e-15);
+  // Already balanced within the tolerance: 0.26 / 200 against 1 / 800 is 4 % over, 0.255 2 %.
+  next = physics::balanced_block_shares({0.26, 0.74}, times, 0.03, changed);
+  EXPECT_TRUE(changed);
+  next = physics::balanced_block_shares({0.255, 0.745}, times, 0.03, changed);
+  EXPECT_FALSE(changed);
+  EXPECT_EQ(next, (std::vector<double>{0.255, 0.745}));
+  // A block with no time or no slots in the window tells nothing: shares kept.
+  times.seconds = {0.0, 1.0};
+  next = physics::balanced_block_shares({0.5, 0.5}, times, 0.03, changed);
+  EXPECT_FALSE(changed);
+  // A block 1000 times slower keeps a floor of 0.1 / blocks, so that its speed is still measured.
+  times.slots = {1.0, 1000.0};
+  times.seconds = {1.0, 1.0};
+  next = physics::balanced_block_shares({0.5, 0.5}, times, 0.03, changed);
+  ASSERT_TRUE(changed);
+  EXPECT_NEAR(next[0], 0.05 / (0.05 + 1000.0 / 1001.0), 1e-15);
+  EXPECT_NEAR(next[0] + next[1], 1.0, 1e-15);
+}

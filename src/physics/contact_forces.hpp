@@ -28,6 +28,7 @@
 #include "core/pair_records.hpp"
 #include "core/particles.hpp"
 #include "neighbor/neighbor_list.hpp"
+#include "physics/block_balance.hpp"
 #include "physics/hertz_mindlin.hpp"
 
 namespace polydem::physics {
@@ -88,9 +89,19 @@ class ContactForces {
   void set_assembly(Assembly assembly) { assembly_ = assembly; }
   //! The path compute() takes now.
   Assembly assembly_in_use() const;
-  //! Blocks assembly: the number of row blocks (0: eight per host thread). Any count gives the
-  //! same bits; more blocks balance threads better and list more shares.
+  //! Blocks assembly: the number of row blocks. 0 (the default): one block per host thread, each
+  //! thread running its own block, with the blocks' sizes moved to the speeds the threads were
+  //! measured to run at (block_balance.hpp). A count > 0: that many blocks of equal slots, taken
+  //! dynamically by the threads. Any count and any sizes give the same bits; more blocks list
+  //! more shares, which one thread adds after them.
   void set_block_count(int blocks) { block_count_ = blocks; }
+  //! Blocks assembly, default count: the blocks' shares of the slots (one per host thread; they
+  //! sum to 1), as the balance left them or as set_block_shares() set them.
+  const std::vector<double>& block_shares() const { return block_share_; }
+  //! Starts the default count's blocks at these shares (positive; normalised to sum 1), one block
+  //! per share from then on (whatever the thread count: the static split gives each thread a run
+  //! of blocks); the balance moves them from there.
+  void set_block_shares(const std::vector<double>& shares);
   //! Blocks assembly: shares of the last pass listed and added after the blocks.
   long long listed_shares() const { return listed_shares_; }
 
@@ -177,8 +188,12 @@ class ContactForces {
   Kokkos::View<int*, MemSpace> reverse_offsets_, reverse_slots_;  //!< slots where a particle is j
   Kokkos::View<int*, MemSpace> slot_row_;                          //!< the row i of each slot
   Kokkos::View<unsigned char*, MemSpace> direct_share_;  //!< blocks assembly: 1 where the share goes to j at once
-  int direct_share_blocks_ = 0;                          //!< the block count direct_share_ was made for
+  std::vector<int> direct_share_rows_;                   //!< the block boundaries direct_share_ was made for
   std::vector<int> block_first_row_;                    //!< per block: its first row
+  std::vector<double> block_share_;                     //!< default count: each block's share of the slots
+  BlockTimes block_times_;                              //!< default count: the balance's window
+  int balanced_blocks_ = 0;                             //!< default count: blocks (0: one per host thread)
+  std::vector<double> block_seconds_;                   //!< default count: each block's time in the last pass
   std::vector<std::vector<ListedShare>> block_listed_;  //!< per block: the shares it listed, in slot order
 };
 
