@@ -17,7 +17,8 @@
 // automatic time step, skin = --skin d_min, constant-volume deformation (z shortening at the
 // axial rate of I_dmax = --rate-i for p' = 100 kPa, x and y lengthening at half of it).
 // --assembly: how the host force pass assembles the pair shares (physics/contact_forces.hpp; the
-// same bits each way); --blocks: the blocks assembly's block count (0: eight per thread).
+// same bits each way); --blocks: the blocks assembly's block count (0: one per thread, sized by
+// measured speed; B > 0: B equal blocks, taken dynamically).
 // --steps: one count for every N or one per N; a size stops early (at a 100-step boundary) once
 // its timed loop passes --max-seconds. Prints one line per N and appends a row per N to --csv
 // (the step_bench.csv columns, then the time split and more). Like step_bench's 300-1000 step
