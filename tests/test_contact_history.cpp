@@ -314,19 +314,30 @@ TEST(StepReads, WorkNobodyReadsIsLeftOutWithoutChangingABit) {
             0);
 }
 
+namespace {
+
+//! A dense packing (log-linear PSD, χ = 5, 3000 spheres at φ = 0.64, ~6 contacts per sphere)
+//! with random velocities and spins, so that the springs load within a few passes.
+app::GeneratedSample moving_dense_packing(unsigned packing_seed, unsigned velocity_seed) {
+  app::GeneratedSample g = dense_packing("log-linear", 5.0, 3000, 0.64, packing_seed);
+  std::mt19937_64 rng(velocity_seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (std::size_t i = 0; i < g.particles.size(); ++i) {
+    g.particles.velocity[i] = Vec3{{0.1 * n01(rng), 0.1 * n01(rng), 0.1 * n01(rng)}};
+    g.particles.angular_velocity[i] = Vec3{{50.0 * n01(rng), 50.0 * n01(rng), 50.0 * n01(rng)}};
+  }
+  return g;
+}
+
+}  // namespace
+
 TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockCount) {
   // The blocks assembly (host threads) sums a partner's share at once only in the block that
   // holds the partner's first slot and lists the rest for after: every partner sum then gets its
   // shares in slot order from zero, as in the serial pass. Here a dense packing (~6 contacts per
   // sphere, so most partners get three or more shares and the order of additions shows in the
   // bits), three passes so that the springs are loaded, blocks taken last first.
-  app::GeneratedSample g = dense_packing("log-linear", 5.0, 3000, 0.64, 17);
-  std::mt19937_64 rng(4);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  for (std::size_t i = 0; i < g.particles.size(); ++i) {
-    g.particles.velocity[i] = Vec3{{0.1 * n01(rng), 0.1 * n01(rng), 0.1 * n01(rng)}};
-    g.particles.angular_velocity[i] = Vec3{{50.0 * n01(rng), 50.0 * n01(rng), 50.0 * n01(rng)}};
-  }
+  const app::GeneratedSample g = moving_dense_packing(17, 4);
   auto search = neighbor::make_neighbor_search("multi", 2);
   const auto pass = [&](physics::Assembly assembly, int blocks, long long* listed) {
     Particles p;
@@ -365,13 +376,7 @@ TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockShares) {
   // Its bits must not depend on where the boundaries lie: uneven shares set by hand (2 and 3
   // blocks), and the balance's own shares after 60 passes (it may have moved them, from timings
   // nobody controls here), each against the serial pass. Run again on two threads by ctest.
-  app::GeneratedSample g = dense_packing("log-linear", 5.0, 3000, 0.64, 23);
-  std::mt19937_64 rng(9);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  for (std::size_t i = 0; i < g.particles.size(); ++i) {
-    g.particles.velocity[i] = Vec3{{0.1 * n01(rng), 0.1 * n01(rng), 0.1 * n01(rng)}};
-    g.particles.angular_velocity[i] = Vec3{{50.0 * n01(rng), 50.0 * n01(rng), 50.0 * n01(rng)}};
-  }
+  const app::GeneratedSample g = moving_dense_packing(23, 9);
   auto search = neighbor::make_neighbor_search("multi", 2);
   const auto pass = [&](physics::Assembly assembly, const std::vector<double>& shares, int passes,
                         std::vector<double>* shares_after, const std::vector<double>& midway = {}) {
