@@ -329,6 +329,17 @@ app::GeneratedSample moving_dense_packing(unsigned packing_seed, unsigned veloci
   return g;
 }
 
+//! The sample on the device, its list (skin 0.02 mm) built and adopted by `forces`.
+Particles with_adopted_list(const app::GeneratedSample& g, neighbor::NeighborSearch& search,
+                            physics::ContactForces& forces) {
+  Particles p;
+  p.copy_from_host(g.particles);
+  neighbor::NeighborList list;
+  search.build(p, g.box, 0.02e-3, list);
+  forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+  return p;
+}
+
 }  // namespace
 
 TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockCount) {
@@ -340,14 +351,10 @@ TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockCount) {
   const app::GeneratedSample g = moving_dense_packing(17, 4);
   auto search = neighbor::make_neighbor_search("multi", 2);
   const auto pass = [&](physics::Assembly assembly, int blocks, long long* listed) {
-    Particles p;
-    p.copy_from_host(g.particles);
-    neighbor::NeighborList list;
-    search->build(p, g.box, 0.02e-3, list);
     physics::ContactForces forces(paper_material(0.5, 0.3));
     forces.set_assembly(assembly);
     forces.set_block_count(blocks);
-    forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+    Particles p = with_adopted_list(g, *search, forces);
     for (int k = 0; k < 3; ++k) {
       p.zero_forces();
       forces.compute(p, g.box, 2e-8, true, k == 2);
@@ -380,14 +387,10 @@ TEST(ContactForces, BlocksAssemblyGivesTheSerialBitsForAnyBlockShares) {
   auto search = neighbor::make_neighbor_search("multi", 2);
   const auto pass = [&](physics::Assembly assembly, const std::vector<double>& shares, int passes,
                         std::vector<double>* shares_after, const std::vector<double>& midway = {}) {
-    Particles p;
-    p.copy_from_host(g.particles);
-    neighbor::NeighborList list;
-    search->build(p, g.box, 0.02e-3, list);
     physics::ContactForces forces(paper_material(0.5, 0.3));
     forces.set_assembly(assembly);
     if (!shares.empty()) forces.set_block_shares(shares);
-    forces.adopt_list(list, Kokkos::View<int*, MemSpace>());
+    Particles p = with_adopted_list(g, *search, forces);
     for (int k = 0; k < passes; ++k) {
       if (k == passes / 2 && !midway.empty()) forces.set_block_shares(midway);  // boundaries moved on one list
       p.zero_forces();
