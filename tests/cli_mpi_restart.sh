@@ -74,25 +74,34 @@ assert len(keys) == len(set(keys)), "a (step, stage) row twice"
 PY
 echo "restart on a stage's last step: the same thermo.csv, bitwise final state"
 
-# A stop by SIGTERM (a checkpoint where the signal lands), restarted on 2 ranks: bitwise.
+# A stop by SIGTERM (a checkpoint where the signal lands), restarted on 2 ranks: bitwise. The
+# signal goes to rank 1 only: the README's "a signal that reaches one rank stops all of them at
+# the same step", and rank 0, which writes the log, names the signal another rank got. (Sent to
+# mpiexec instead, Open MPI 4.1 passed it on 1-2 s later, when this 1-2 s run had often ended:
+# CI saw no stop.)
 for attempt in 1 2 3; do
   rm -rf term
   ( run_exec 2 --set output.directory='"term"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' ) > term.log 2>&1 &
   pid=$!
-  for _ in $(seq 1 200); do
+  for _ in $(seq 1 400); do
     [ -f term/thermo.csv ] && [ "$(wc -l < term/thermo.csv)" -ge 4 ] && break
-    sleep 0.05
+    sleep 0.025
   done
-  kill -TERM $pid 2>/dev/null || true
-  wait $pid || true
+  rank=""
+  for child in $(pgrep -P "$pid" -f polydem || true); do  # Open MPI puts the rank in each environment
+    tr '\0' '\n' < "/proc/$child/environ" 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=1" && rank=$child
+  done
+  [ -n "$rank" ] && kill -TERM "$rank" 2>/dev/null || true
+  status=0; wait $pid || status=$?
   grep -q "stopped by SIGTERM" term.log && break
 done
 grep -q "stopped by SIGTERM" term.log || { echo "no SIGTERM stop in 3 attempts"; cat term.log; exit 1; }
+[ "$status" = 5 ] || { echo "mpiexec exited with $status after the SIGTERM stop, not 5"; exit 1; }
 run 2 --set output.directory='"term"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' --restart term > term_again.log
 run 2 --set output.directory='"term_plain"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' > term_plain.log
 same term/final.data term_plain/final.data
 cmp term/thermo.csv term_plain/thermo.csv || { echo "thermo.csv after a SIGTERM restart differs"; exit 1; }
-echo "SIGTERM at step $(grep -o 'written at step [0-9]*' term.log) -> restart on 2 ranks: bitwise"
+echo "SIGTERM to rank 1, checkpoint $(grep -o 'written at step [0-9]*' term.log) -> restart on 2 ranks: bitwise"
 
 run 1 --set output.directory='"two_on_one"' --restart two/checkpoint_0000001000.h5 > two_on_one.log
 close two/final.data two_on_one/final.data

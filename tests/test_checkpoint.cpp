@@ -527,6 +527,7 @@ TEST(StopSignal, SigtermSetsTheFlagAndStopsTheRunBetweenSteps) {
   EXPECT_TRUE(app::stop_requested());
   EXPECT_EQ(app::stop_signal_name(), "SIGTERM");
   EXPECT_TRUE(app::stop_requested_on_any_rank(MPI_COMM_WORLD));
+  EXPECT_EQ(app::stop_signal_on_any_rank(MPI_COMM_WORLD), SIGTERM);
   EXPECT_EQ(r.sim->run(10), 0);  // the driver now writes a checkpoint and exits
   app::clear_stop_request();
   std::raise(SIGINT);

@@ -34,8 +34,10 @@ void install_stop_signal_handlers() {
 bool stop_requested() { return pending_signal.load() != 0; }
 int stop_signal() { return pending_signal.load(); }
 
-std::string stop_signal_name() {
-  switch (pending_signal.load()) {
+std::string stop_signal_name() { return signal_name(pending_signal.load()); }
+
+std::string signal_name(int signal) {
+  switch (signal) {
     case SIGTERM: return "SIGTERM";
     case SIGINT: return "SIGINT";
     default: return "";
@@ -44,10 +46,12 @@ std::string stop_signal_name() {
 
 void clear_stop_request() { pending_signal.store(0); }
 
-bool stop_requested_on_any_rank(MPI_Comm comm) {
-  int mine = stop_requested() ? 1 : 0, any = 0;
+bool stop_requested_on_any_rank(MPI_Comm comm) { return stop_signal_on_any_rank(comm) != 0; }
+
+int stop_signal_on_any_rank(MPI_Comm comm) {
+  int mine = pending_signal.load(), any = 0;
   MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, comm);
-  return any != 0;
+  return any;
 }
 
 }  // namespace polydem::app

@@ -18,13 +18,18 @@ void install_stop_signal_handlers();
 bool stop_requested();
 //! The signal that asked to stop (SIGTERM or SIGINT), 0 when none did.
 int stop_signal();
-//! "SIGTERM", "SIGINT" or "" (for messages).
+//! "SIGTERM", "SIGINT" or "" (for messages): of this rank's signal.
 std::string stop_signal_name();
+//! The name of signal number `signal`: "SIGTERM", "SIGINT" or "".
+std::string signal_name(int signal);
 //! Forgets a pending request (tests; a driver that handled it and goes on).
 void clear_stop_request();
 //! Whether any rank of `comm` got a stop request (collective: every rank stops at the same step,
 //! since a signal may reach only some of them).
 bool stop_requested_on_any_rank(MPI_Comm comm);
+//! The signal that asked any rank of `comm` to stop (the larger number where ranks got different
+//! ones), 0 when none did; collective. What rank 0 reports when the signal reached another rank.
+int stop_signal_on_any_rank(MPI_Comm comm);
 
 //! Ends Simulation::run before the next step once a stop was requested on any rank of `comm`.
 class StopOnSignal : public StepModule {
