@@ -218,7 +218,10 @@ DECK
       run_polydem triaxial 1 "$threads" "triaxial_1x$threads"
       run_polydem triaxial "$ranks" 1 "triaxial_${ranks}x1"
     fi
-    echo "   round $r done (dt = $dt s)"
+    # Where the host put the two vCPUs moves within minutes, and two threads gain 1.7x or
+    # nothing at N = 8000 with it (perf/RESULTS.md, session 11): each round says which it was.
+    trip=$("$build/perf/core_to_core" --ping-pong 2>/dev/null | grep -o 'median [0-9]*' || echo "median ?")
+    echo "   round $r done (dt = $dt s; CPU 0 <-> 1 round trip $trip ns)"
   done
 done
 
