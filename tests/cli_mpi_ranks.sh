@@ -34,4 +34,11 @@ if run 2 --set output.directory='"bad"' --set 'domain.grid=[3,1,1]' > bad.log 2>
   echo "a 3 x 1 x 1 grid on 2 ranks was accepted"; exit 1; fi
 grep -q "\[domain\] grid = \[3, 1, 1\] needs 3 ranks but the run has 2" bad.log || { cat bad.log; exit 1; }
 [ ! -e bad ] || { echo "output written before the error"; exit 1; }
+# A one-rank-only output (a text dump) on 2 ranks: refused with status 2 and the key named,
+# once, before anything is written.
+set +e; run 2 --set output.directory='"dump2"' --set output.dump=100 > dump2.log 2>&1; rc=$?; set -e
+[ $rc = 2 ] || { echo "a text dump on 2 ranks: status $rc, not 2"; cat dump2.log; exit 1; }
+[ "$(grep -c "\[output\] dump = 100: text dumps are written by one-rank runs only" dump2.log)" = 1 ] ||
+  { echo "a text dump on 2 ranks: not refused once by name"; cat dump2.log; exit 1; }
+[ ! -e dump2 ] || { echo "output written before the dump refusal"; ls dump2; exit 1; }
 echo "cli_mpi_ranks: OK"

@@ -11,7 +11,8 @@ work=$(mktemp -d); [ -n "${KEEP:-}" ] || trap 'rm -rf "$work"' EXIT; echo "work:
 cd "$work"
 quick="$src/tests/decks/quick.toml"
 fail() { echo "FAIL: $*"; exit 1; }
-# refused PATTERN ARGS...: the run and its --check both fail naming PATTERN; no output directory "o".
+# refused PATTERN ARGS...: the run and its --check both fail naming PATTERN, with exit status
+# $status (default 2; README, Exit status); no output directory "o".
 refused() {
   local pattern=$1; shift
   local msg rc mode
@@ -19,6 +20,7 @@ refused() {
     local extra=(); [ $mode = check ] && extra=(--check)
     set +e; msg=$("$@" --set output.directory='"o"' "${extra[@]}" 2>&1); rc=$?; set -e
     [ $rc != 0 ] || fail "$mode accepted (exit 0): $*"$'\n'"$msg"
+    [ $rc = "${status:-2}" ] || fail "$mode: exit status $rc, not ${status:-2} (README, Exit status): $*"$'\n'"$msg"
     echo "$msg" | grep -q -- "$pattern" || fail "$mode: message lacks '$pattern': $msg"
     [ ! -e o ] || fail "$mode: the output directory was created: $*"
     echo "$mode refused as expected: $(echo "$msg" | grep -- "$pattern" | head -1)"
@@ -40,7 +42,7 @@ done
 [ -f afile ] && [ ! -e "afile/sub" ] || fail "afile changed"
 
 # --- Item 7: one particle, in a box smaller than twice its diameter (generation refuses it) ------
-refused "sample" "$exe" "$quick" "${small[@]}" --set sample.particles=1
+status=3 refused "sample" "$exe" "$quick" "${small[@]}" --set sample.particles=1
 # The box side is over twice the largest diameter (generation places them) but under twice the
 # largest cut-off d_max + skin (the first neighbor build would refuse it).
 refused "cut-off" "$exe" "$quick" "${small[@]}" --set sample.particles=20 --set sample.psd=mono \

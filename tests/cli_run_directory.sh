@@ -15,12 +15,13 @@ base=(--set sample.particles=200 --set stage.1.steps=250 --set stage.2.steps=150
 fail() { echo "FAIL: $*"; exit 1; }
 state() { (cd "$1" && find . -type f | sort | xargs md5sum); }
 run_id() { sed -n 's/^run_id = "\(.*\)"$/\1/p' "$1/run.toml"; }
-refused() {  # refused DIR PATTERN ARGS...: nonzero exit, PATTERN in the message, DIR untouched
+refused() {  # refused DIR PATTERN ARGS...: exit status $status (default 2), PATTERN in the message, DIR untouched
   local dir=$1 pattern=$2; shift 2
   local before msg rc
   before=$(state "$dir")
   set +e; msg=$("$exe" "$@" 2>&1); rc=$?; set -e
   [ $rc != 0 ] || fail "accepted (exit 0): $*"$'\n'"$msg"
+  [ $rc = "${status:-2}" ] || fail "exit status $rc, not ${status:-2} (README, Exit status): $*"$'\n'"$msg"
   echo "$msg" | grep -q -- "$pattern" || fail "message lacks '$pattern': $msg"
   [ "$(state "$dir")" = "$before" ] || fail "$dir was touched by a refused run: $*"
   echo "refused as expected: $(echo "$msg" | grep -- "$pattern" | head -1)"
@@ -47,7 +48,7 @@ grep -q -- "--overwrite: removed" b.log || fail "no line about the removed outpu
 [ ! -e a/latest ] && [ -z "$(ls a | grep '^checkpoint_.*\.h5$' || true)" ] || fail "--overwrite left the earlier checkpoints"
 id_b=$(run_id a)
 [[ $id_b =~ ^[0-9a-f]{16}$ ]] && [ "$id_b" != "$id_a" ] || fail "the new run kept the earlier run's id ($id_a, $id_b)"
-refused a "no checkpoint" "$quick" "${base[@]}" --set output.directory='"a"' --restart a
+status=3 refused a "no checkpoint" "$quick" "${base[@]}" --set output.directory='"a"' --restart a
 
 # --- The restart identity check --------------------------------------------------------------------
 "$exe" "$quick" "${base[@]}" --set output.directory='"c"' > c.log
@@ -105,6 +106,15 @@ refused c "sample.particles" "$quick" "${base[@]}" --set sample.particles=300 --
 refused c "sample.seed" "$quick" "${base[@]}" --set sample.seed=8 --set output.directory='"c"' \
   --restart c/checkpoint_0000000300.h5
 refused c "run.timestep" "$quick" "${base[@]}" --set run.timestep=3e-9 --set output.directory='"c"' \
+  --restart c/checkpoint_0000000300.h5
+# The type of the stage the checkpoint is in (stage 2 at step 300): its state is that of a run
+# stage, so another type is refused (README, Restart: "refused: another type for the stage the
+# checkpoint is in"). Stage 2 as an equilibrate stage, its other keys valid:
+awk '/^\[\[stage\]\]/ {n++} n == 2 && /^type = / {print "type = \"equilibrate\""; next}
+     n == 2 && /^steps = / {print "max_steps = 150"; print "pressure = 1e5"; next} {print}' "$quick" > other_type.toml
+grep -q '^type = "equilibrate"' other_type.toml && grep -q '^pressure = 1e5' other_type.toml || fail "other_type.toml: $(cat other_type.toml)"
+refused c "stage.2.type" other_type.toml --set sample.particles=200 --set stage.1.steps=250 --set output.thermo=50 \
+  --set output.checkpoint=100 --set output.keep_checkpoints=10 --threads 1 --set output.directory='"c"' \
   --restart c/checkpoint_0000000300.h5
 cp -r c c2
 "$exe" "$quick" "${base[@]}" --set output.directory='"c2"' --restart c2/checkpoint_0000000300.h5 \

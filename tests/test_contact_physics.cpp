@@ -113,11 +113,32 @@ TEST(HertzMindlin, RestitutionIndependentOfSpeedAndSizeRatio) {
       for (double speed : {0.01, 0.1, 1.0}) {
         const double e = restitution_of(collide(1e-3, 1e-3 / ratio, speed, params));
         measured.push_back(e);
-        // The Tsuji polynomial is a fit: it reproduces e to within 1 % (measured: see NOTES).
+        // The damping constant is solved from e exactly (restitution.cpp); 1 % is the collision's
+        // time discretisation.
         EXPECT_NEAR(e, e_in, 0.01 * e_in) << "ratio " << ratio << " speed " << speed;
       }
     const auto [lo, hi] = std::minmax_element(measured.begin(), measured.end());
     EXPECT_LT((*hi - *lo) / *lo, 0.01) << "e varies with speed or size ratio, e_in " << e_in;
+  }
+}
+
+// Why the damping is solved exactly (README, Conventions): LAMMPS's Tsuji polynomial, given e,
+// gives a damping constant whose collision rebounds at another e (measured: 0.646 at e = 0.5,
+// 0.858 at 0.8). The e that LAMMPS must be given instead (lammps_tsuji_equivalent_restitution,
+// what the peer comparisons use) rebounds at e, measured in the same collision.
+TEST(HertzMindlin, TsujiPolynomialMissesTheRestitutionItIsGiven) {
+  for (double e_in : {0.5, 0.8}) {
+    auto params = paper_material(e_in, 0.0);
+    params.damping_alpha = physics::tsuji_alpha(e_in);
+    const double e_tsuji = restitution_of(collide(1e-3, 1e-3, 0.1, params));
+    const double e_lammps = physics::lammps_tsuji_equivalent_restitution(e_in);
+    params.damping_alpha = physics::tsuji_alpha(e_lammps);
+    const double e_equivalent = restitution_of(collide(1e-3, 1e-3, 0.1, params));
+    std::printf("e = %.2f: the Tsuji polynomial's damping rebounds at %.4f (%+.1f %%); given %.4f (%+.1f %%), at %.4f\n",
+                e_in, e_tsuji, 100.0 * (e_tsuji - e_in) / e_in, e_lammps, 100.0 * (e_lammps - e_in) / e_in,
+                e_equivalent);
+    EXPECT_GT(std::fabs(e_tsuji - e_in), 0.05 * e_in) << "the Tsuji polynomial reproduced e";
+    EXPECT_NEAR(e_equivalent, e_in, 0.01 * e_in);
   }
 }
 
