@@ -2,7 +2,8 @@
 # The exit statuses of README's table (src/app/exit_status.hpp), each from a real run: 2 for the
 # command line and the deck, 3 for a refused data file, sample or checkpoint, 4 for a safety stop,
 # 5 for a stop by SIGTERM or SIGINT (checkpoint written), 6 for a triaxial stage's wall-time
-# budget (checkpoint written); a second signal while stopping kills at once (128 + signal).
+# budget (checkpoint written); a second signal while stopping kills at once (128 + signal), as
+# does a signal before the handlers are installed (during the sample generation).
 # Also the last stage's end-of-stage checkpoint message.
 set -euo pipefail
 exe=$1; src=$2
@@ -89,6 +90,19 @@ kill -INT $pid; kill -TERM $pid
 set +e; wait $pid; rc=$?; set -e
 [ $rc = 130 ] || [ $rc = 143 ] || { echo "SIGINT and SIGTERM: expected death by a signal (130, 143), got $rc"; cat g2.log; exit 1; }
 [ ! -e g2/latest ] || { echo "a checkpoint after the second signal"; exit 1; }
+
+# A signal before the handlers are installed (README: they are, once the sample is made): the
+# process ends by it at once (143), with no checkpoint. A "spheres placed" line means the cloud is
+# still being generated (written after 2 s of it).
+rm -rf early
+"$exe" "$quick" --set sample.particles=300000 --set output.directory='"early"' --threads 1 > early.log 2>&1 &
+pid=$!
+for _ in $(seq 1 1200); do grep -q "spheres placed" early.log && break; sleep 0.05; done
+grep -q "spheres placed" early.log || { echo "no generation progress line"; cat early.log; kill $pid; exit 1; }
+kill -TERM $pid
+set +e; wait $pid; rc=$?; set -e
+[ $rc = 143 ] || { echo "SIGTERM during the sample generation: expected death by it (143), got $rc"; cat early.log; exit 1; }
+[ ! -e early/latest ] && ! grep -q "stopped by" early.log || { echo "a stop or checkpoint before the handlers"; exit 1; }
 
 # The wall-time budget of a triaxial stage: its own status, a checkpoint to go on from.
 expect 6 "wall-time budget" "$exe" "$src/inputs/demo.toml" --set sample.particles=250 --set sample.size_ratio=2.0 \
