@@ -119,12 +119,18 @@ refused c "stage.2.type" other_type.toml --set sample.particles=200 --set stage.
 cp -r c c2
 "$exe" "$quick" "${base[@]}" --set output.directory='"c2"' --restart c2/checkpoint_0000000300.h5 \
   --set neighbor.skin=0.3 --set neighbor.method=bin --set material.restitution=0.6 --set material.friction=0.5 \
-  --set stage.2.steps=160 > changed.log
+  --set stage.2.steps=160 --set run.max_overlap=0.4 --set run.check_interval=7 --set 'run.gravity=[0.0,0.0,-1.0]' \
+  --set material.density=2000 --set stage.1.steps=260 --set stage.2.friction=0.2 > changed.log
 for pattern in "neighbor.skin: .*ignored" "neighbor.method: .*ignored" "material.restitution: .*applied" \
-               "material.friction: .*ignored" "stage.2.steps: .*applied"; do
+               "material.friction: .*ignored" "stage.2.steps: .*applied" "run.max_overlap: .*applied" \
+               "run.check_interval: .*applied" "run.gravity: .*applied" \
+               "material.density: .*applied (to the inertial numbers" "stage.1.steps: .*ignored (stage 1 ended" \
+               "stage.2.friction: .*ignored (a stage's friction is set at its start"; do
   grep -q "$pattern" changed.log || { cat changed.log; fail "restart report lacks '$pattern'"; }
 done
-grep -q "done: 110 steps" changed.log || { cat changed.log; fail "the changed stage length was not applied"; }
+# "auto" keeps the checkpoint's time step, though the density that the automatic one follows changed.
+dt=$(grep -o "timestep: auto, dt = .* = [0-9.e+-]* s" c.log | grep -o "[0-9.e+-]* s$")
+[ -n "$dt" ] && grep -q "done: 110 steps, dt = $dt" changed.log || { cat changed.log; fail "the changed stage length or the checkpoint's dt ($dt) was not kept"; }
 # The same deck: no difference listed.
 "$exe" "$quick" "${base[@]}" --set output.directory='"c2"' --restart c2/checkpoint_0000000300.h5 > same.log
 ! grep -q "restart: the deck against" same.log || { cat same.log; fail "differences listed for the same deck"; }
