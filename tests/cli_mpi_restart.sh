@@ -97,24 +97,24 @@ for attempt in 1 2 3; do
 done
 grep -q "stopped by SIGTERM" term.log || { echo "no SIGTERM stop in 3 attempts"; cat term.log; exit 1; }
 [ "$status" = 5 ] || { echo "mpiexec exited with $status after the SIGTERM stop, not 5"; exit 1; }
-# A SIGTERM sent to mpiexec itself (Ctrl-C at a terminal, a scheduler that signals the launcher):
-# Open MPI passes it on to the ranks, which stop with a checkpoint. The run is long, so that the
-# signal lands in it however late it is passed on.
+# A SIGTERM sent to mpiexec itself (Ctrl-C at a terminal): Open MPI 4.1 stops forwarding the
+# ranks' output at once, sends them SIGCONT, SIGTERM 1 s later and SIGKILL 1 s after that. With
+# no terminal line due in that second (thermo rows far apart) the ranks stop with a checkpoint.
+# (A line due then blocks rank 0 in its write to mpiexec's pseudo-terminal until the SIGKILL:
+# README, Running.) The run is long, so that the signal lands in it however late it comes.
 rm -rf launcher
-( run_exec 2 --set output.directory='"launcher"' --set output.checkpoint=0 --set output.thermo=100 --set stage.1.steps=100000000 --set 'stage.1.strain_rate=[-2e2,-2e2,-2e2]' ) > launcher.log 2>&1 &
+( run_exec 2 --set output.directory='"launcher"' --set output.checkpoint=0 --set output.thermo=100000000 --set stage.1.steps=100000000 --set 'stage.1.strain_rate=[-2e2,-2e2,-2e2]' ) > launcher.log 2>&1 &
 pid=$!
-for _ in $(seq 1 600); do
-  [ -f launcher/thermo.csv ] && [ "$(wc -l < launcher/thermo.csv)" -ge 4 ] && break
-  sleep 0.025
-done
-at=$(tail -n 1 launcher/thermo.csv | cut -d, -f1)
+for _ in $(seq 1 600); do [ -s launcher/thermo.csv ] && [ "$(wc -l < launcher/thermo.csv)" -ge 2 ] && break; sleep 0.025; done
+sleep 0.5
 sent=$(date +%s%N)
 kill -TERM $pid
 status=0; wait $pid || status=$?
 took_ms=$(( ($(date +%s%N) - sent) / 1000000 ))
-grep -q "stopped by SIGTERM: checkpoint" launcher.log || { echo "SIGTERM to mpiexec: no stop"; cat launcher.log; exit 1; }
-[ -s launcher/latest ] && [ "$status" != 0 ] || { echo "SIGTERM to mpiexec: status $status, latest: $(cat launcher/latest 2>/dev/null)"; exit 1; }
-echo "SIGTERM to mpiexec at step $at: ranks stopped at $(grep -o 'written at step [0-9]*' launcher.log | grep -o '[0-9]*$'), mpiexec exited $status after $took_ms ms"
+# The files, not the log: mpiexec may drop the ranks' last lines once it is stopping.
+[ -s launcher/latest ] || { echo "SIGTERM to mpiexec: no checkpoint (status $status)"; ls launcher; cat launcher.log; exit 1; }
+[ "$status" != 0 ] || { echo "SIGTERM to mpiexec: status 0"; exit 1; }
+echo "SIGTERM to mpiexec: ranks stopped with $(cat launcher/latest), mpiexec exited $status after $took_ms ms"
 run 2 --set output.directory='"term"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' --restart term > term_again.log
 run 2 --set output.directory='"term_plain"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' > term_plain.log
 same term/final.data term_plain/final.data
