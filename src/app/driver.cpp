@@ -995,9 +995,9 @@ bool run_stage(const RunConfig& config, std::size_t s, const Checkpoint* resumed
   if (outputs.series) outputs.series->write();
   const bool out_of_time = loading.triaxial && loading.triaxial->out_of_time();
   // The signal may have reached another rank only: its name comes from every rank.
-  const int stop_signal = stop_signal_on_any_rank(MPI_COMM_WORLD);
-  if (stop_signal != 0 || out_of_time) {
-    const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + signal_name(stop_signal);
+  const int signal_number = stop_signal_on_any_rank(MPI_COMM_WORLD);
+  if (signal_number != 0 || out_of_time) {
+    const std::string why = out_of_time ? "wall-time budget used" : "stopped by " + signal_name(signal_number);
     const std::string path = outputs.checkpoints->write(simulation.state(), *contacts, extras(simulation.state()));
     std::printf("%s: checkpoint %s written at step %lld; continue with --restart %s\n", why.c_str(), path.c_str(),
                 static_cast<long long>(simulation.state().step), outputs.directory.string().c_str());
