@@ -115,6 +115,16 @@ took_ms=$(( ($(date +%s%N) - sent) / 1000000 ))
 [ -s launcher/latest ] || { echo "SIGTERM to mpiexec: no checkpoint (status $status)"; ls launcher; cat launcher.log; exit 1; }
 [ "$status" != 0 ] || { echo "SIGTERM to mpiexec: status 0"; exit 1; }
 echo "SIGTERM to mpiexec: ranks stopped with $(cat launcher/latest), mpiexec exited $status after $took_ms ms"
+# SIGTERM to mpiexec and every rank at once, as a batch system signals every process of a job,
+# with a terminal line every 100 steps: the ranks stop at once, before mpiexec's forwarding ends.
+rm -rf together
+( run_exec 2 --set output.directory='"together"' --set output.checkpoint=0 --set output.thermo=100 --set stage.1.steps=100000000 --set 'stage.1.strain_rate=[-2e2,-2e2,-2e2]' ) > together.log 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do [ -s together/thermo.csv ] && [ "$(wc -l < together/thermo.csv)" -ge 4 ] && break; sleep 0.025; done
+kill -TERM $pid $(pgrep -P "$pid" -f polydem || true)
+status=0; wait $pid || status=$?
+[ -s together/latest ] || { echo "SIGTERM to mpiexec and the ranks: no checkpoint (status $status)"; ls together; exit 1; }
+echo "SIGTERM to mpiexec and the ranks at once: stopped with $(cat together/latest), status $status"
 run 2 --set output.directory='"term"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' --restart term > term_again.log
 run 2 --set output.directory='"term_plain"' --set output.checkpoint=0 --set stage.1.steps=20000 --set 'stage.1.strain_rate=[-2e3,-2e3,-2e3]' > term_plain.log
 same term/final.data term_plain/final.data
