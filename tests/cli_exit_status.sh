@@ -93,9 +93,10 @@ set +e; wait $pid; rc=$?; set -e
 
 # A signal before the handlers are installed (README: they are, once the sample is made): the
 # process ends by it at once (143), with no checkpoint. A "spheres placed" line means the cloud is
-# still being generated (written after 2 s of it).
+# still being generated (written after 2 s of it; 1e6 spheres take several times that on any
+# machine here, and the run is killed at the first line).
 rm -rf early
-"$exe" "$quick" --set sample.particles=300000 --set output.directory='"early"' --threads 1 > early.log 2>&1 &
+"$exe" "$quick" --set sample.particles=1000000 --set output.directory='"early"' --threads 1 > early.log 2>&1 &
 pid=$!
 for _ in $(seq 1 1200); do grep -q "spheres placed" early.log && break; sleep 0.05; done
 grep -q "spheres placed" early.log || { echo "no generation progress line"; cat early.log; kill $pid; exit 1; }
